@@ -32,3 +32,14 @@ if(SOFTBREAK_BUILD_SERVER)
     SB_HUB_BIN="$<TARGET_FILE:softbreak-hub>" SB_SERVER_BIN="$<TARGET_FILE:softbreak-server>")
   add_dependencies(bench_realtime softbreak-hub softbreak-server)
 endif()
+
+# Peers in the same run: the same meshes in Bullet's btSoftBody (Debian libbullet-dev), off by
+# default so that a build needs nothing beyond the project's own dependencies.
+#   cmake -DSOFTBREAK_BENCH_PEERS=ON ...; bench_peers results/bench_peers.csv
+option(SOFTBREAK_BENCH_PEERS "Build bench_peers against Bullet's btSoftBody" OFF)
+if(SOFTBREAK_BENCH_PEERS)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+  add_executable(bench_peers bench_peers.cpp)
+  target_link_libraries(bench_peers PRIVATE softbreak_static PkgConfig::BULLET m)
+endif()
