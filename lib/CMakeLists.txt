@@ -4,6 +4,7 @@ set(SOFTBREAK_SOURCES
   core/world.cpp
   core/step.cpp
   core/contact_stage.cpp
+  core/fragment_stage.cpp
   state/nodes.cpp
   mesh/box.cpp
   mesh/mesh_data.cpp
@@ -15,6 +16,7 @@ set(SOFTBREAK_SOURCES
   core/sleep.cpp
   contact/shapes.cpp
   contact/contact.cpp
+  contact/fragment_contact.cpp
   fracture/split.cpp
   fracture/fracture.cpp
   query/query.cpp

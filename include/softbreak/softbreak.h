@@ -130,6 +130,13 @@ typedef struct sb_world_def {
   int32_t fracture;            /* 1 = springs break past stretch_limit (1) */
   int32_t max_splits_per_step; /* budget; further splits wait for the next step (16) */
   sb_mass_split mass_split;    /* (SB_MASS_SPLIT_CONSERVE) */
+  /* 1 = the nodes of one fragment are kept out of the tets of every other (broken pieces rest on
+     the body instead of falling through it): after the tools' contact, a node inside another
+     fragment's tet is projected out through that fragment's surface, moving the node and the
+     face inversely to their masses (momentum kept), and its approach speed along the face normal
+     is removed. Costs nothing while the body is one piece. Two lips of one crack are one
+     fragment and are not kept apart. (0) */
+  int32_t fragment_contact;
   /* capacity and safety */
   int32_t max_nodes;         /* room reserved for nodes incl. future splits; 0 = 4 x tets, the most
                                 splitting can ever make (0) */

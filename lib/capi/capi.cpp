@@ -94,6 +94,8 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
     return fail(SB_ERR_RANGE, "%s: max_nodes = %d must be >= 0", fn, d.max_nodes);
   if ((d.inversion_guard != 0 && d.inversion_guard != 1) || (d.fracture != 0 && d.fracture != 1))
     return fail(SB_ERR_RANGE, "%s: inversion_guard and fracture must be 0 or 1", fn);
+  if (d.fragment_contact != 0 && d.fragment_contact != 1)
+    return fail(SB_ERR_RANGE, "%s: fragment_contact = %d must be 0 or 1", fn, d.fragment_contact);
   return SB_OK;
 }
 

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "core/contact_stage.hpp"
+#include "core/fragment_stage.hpp"
 #include "base/error.hpp"
 #include "core/world.hpp"
 #include "fracture/fracture.hpp"
@@ -142,6 +143,8 @@ sb_status world_step(sb_world* w) {
       touched = contact_stage(w, double(s) / S, double(s + 1) / S, h, x0, x1, v1);
       if (!touched.scratch) short_of = "contact";
     }
+    // Stage 3b: broken pieces kept out of each other (off unless def.fragment_contact).
+    if (!short_of && w->def.fragment_contact) fragment_contact_stage(w, x1, v1);
     // Undoes this step: every readable value as before it (what to render instead is the
     // caller's choice).
     auto roll_back = [&] {

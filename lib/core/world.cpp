@@ -157,6 +157,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->active_tet_ids.resize(size_t(tets_total), 0);
     w->coef.resize(size_t(kCoefPerNode) * size_t(node_cap), 0.0);
     w->contact.tet_mark.resize(size_t(tets_total), 0);
+    w->fragments.reserve(node_cap, int32_t(tets_total));
     w->query_scratch.resize(size_t(tets_total), 0);
     w->scratch.reserve(step_scratch_bytes(node_cap, spring_cap, int32_t(tets_total)));
     // Rest and current positions of the new nodes.

@@ -80,6 +80,12 @@ struct Topology {
   void unlink_end(int32_t end);
 };
 
+// Fragments: tets joined through shared nodes. join_tets leaves a union-find forest in parent
+// (tet_count; each root the lowest tet of its fragment); tet_fragments labels the tets 0.. in
+// the order of their lowest tet and returns the count. O(corners), never allocating.
+void join_tets(const Topology& topo, int32_t* parent);
+int32_t tet_fragments(const Topology& topo, int32_t* out);
+
 struct MeshData;
 
 // Appends a validated, oriented mesh to the topology: tets, incidence lists, springs for the

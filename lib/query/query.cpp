@@ -42,39 +42,8 @@ int32_t world_surface(const sb_world* w, int32_t* triangles, uint8_t* crack, int
   return count;
 }
 
-namespace {
-
-// Union-find over tets, joined through each node's corner list, in parent (tet_count). A root
-// is the lowest tet of its component and every other entry points to a lower tet.
-void join_tets(const Topology& topo, int32_t* parent) {
-  for (int32_t t = 0; t < topo.tet_count; ++t) parent[t] = t;
-  auto find = [&](int32_t t) {
-    while (parent[t] != t) {
-      parent[t] = parent[parent[t]];
-      t = parent[t];
-    }
-    return t;
-  };
-  for (int32_t n = 0; n < topo.node_count; ++n) {
-    const int32_t c0 = topo.node_first_corner[size_t(n)];
-    if (c0 < 0) continue;
-    for (int32_t c = topo.corner_next[size_t(c0)]; c >= 0; c = topo.corner_next[size_t(c)]) {
-      const int32_t a = find(c0 >> 2), b = find(c >> 2);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
-  }
-}
-
-}  // namespace
-
 int32_t world_tet_fragments(const sb_world* w, int32_t* out) {
-  join_tets(w->topo, out);
-  // In place: in tet order a root gets the next label, and any other tet the label its lower
-  // parent already has (labels are stored as -1 - label until the end).
-  int32_t count = 0;
-  for (int32_t t = 0; t < w->topo.tet_count; ++t) out[t] = out[t] == t ? -1 - count++ : out[out[t]];
-  for (int32_t t = 0; t < w->topo.tet_count; ++t) out[t] = -1 - out[t];
-  return count;
+  return tet_fragments(w->topo, out);
 }
 
 int32_t world_fragment_count(const sb_world* w) {

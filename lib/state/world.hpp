@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "contact/fragment_contact.hpp"
 #include "contact/shapes.hpp"
 #include "mesh/topology.hpp"
 #include "physics/springs.hpp"
@@ -83,6 +84,7 @@ struct sb_world {
   // stages in turn (core/step.cpp); contact keeps its visit marks across steps ---
   sb::ScratchArena scratch;
   sb::ContactMarks contact;
+  sb::FragmentContact fragments;  // fragment contact's labels, broad phase and grid
   // (tets) union-find for sb_world_fragment_count: a query of a const world, never allocating.
   mutable std::vector<int32_t> query_scratch;
 

@@ -250,6 +250,7 @@ class World:
         back with guard_force x k x that height.
     fracture: springs break past stretch_limit. max_splits_per_step: the budget a step.
     mass_split: "conserve" (a split shares the node's mass) or "duplicate" (the paper).
+    fragment_contact: keep the nodes of one fragment out of the tets of every other.
     max_nodes: room reserved for nodes incl. future splits; 0 = 4 x tets.
     max_kinetic_energy: a step above it is unstable; 0 = total mass x (1000 body diagonals per
         second)^2 / 2.
@@ -282,6 +283,7 @@ class World:
         fracture: bool = True,
         max_splits_per_step: int = 16,
         mass_split: Union[str, int] = "conserve",
+        fragment_contact: bool = False,
         max_nodes: int = 0,
         max_kinetic_energy: float = 0.0,
         sleep_speed: float = 0.0,
@@ -753,7 +755,7 @@ def _world_def_dict(d) -> Dict[str, object]:
             v = _name(v, _INTEGRATORS)
         elif f == "mass_split":
             v = _name(v, _MASS_SPLITS)
-        elif f in ("inversion_guard", "fracture"):
+        elif f in ("inversion_guard", "fracture", "fragment_contact"):
             v = bool(v)
         out[f] = v
     return out
@@ -769,7 +771,7 @@ def _fill_world_def(d, fields: Dict[str, object]) -> None:
             d.mass_split = _enum(v, _MASS_SPLITS, "mass_split")
         elif f in ("substeps", "cg_max_iterations", "max_splits_per_step", "max_nodes"):
             d.__setattr__(f, int(v))
-        elif f in ("inversion_guard", "fracture"):
+        elif f in ("inversion_guard", "fracture", "fragment_contact"):
             d.__setattr__(f, int(bool(v)))
         else:
             d.__setattr__(f, float(v))

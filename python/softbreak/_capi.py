@@ -36,6 +36,7 @@ class WorldDef(Structure):
         ("fracture", c_int32),
         ("max_splits_per_step", c_int32),
         ("mass_split", c_int),
+        ("fragment_contact", c_int32),
         ("max_nodes", c_int32),
         ("max_kinetic_energy", c_double),
         ("sleep_speed", c_double),

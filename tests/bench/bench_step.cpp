@@ -36,6 +36,7 @@ struct Case {
   bool fracture;
   sb_integrator integrator;
   double sleep_speed;  // 0: no sleeping
+  bool fragment_contact = false;
 };
 
 // A world with the box anchored at its bottom; the sphere (if any) pressed to a fixed depth,
@@ -46,6 +47,7 @@ sb_world* make_world(const Case& c, int32_t* tool) {
   def.integrator = c.integrator;
   def.dt = c.integrator == SB_INTEGRATOR_EXPONENTIAL ? 0.01 : 0.001;
   def.sleep_speed = c.sleep_speed;
+  def.fragment_contact = c.fragment_contact;
   sb_world* w;
   check(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -145,6 +147,8 @@ int main(int argc, char** argv) {
        0},
       {"paper 10x10x5, sphere, fracture, sleeping", 10, 10, 5, true, true,
        SB_INTEGRATOR_EXPONENTIAL, 1e-4},
+      {"paper 10x10x5, sphere, fracture, fragment contact", 10, 10, 5, true, true,
+       SB_INTEGRATOR_EXPONENTIAL, 0, true},
       {"paper 10x10x5, sphere, fracture, implicit", 10, 10, 5, true, true,
        SB_INTEGRATOR_IMPLICIT_EULER, 0},
       {"20x20x10, sphere, fracture", 20, 20, 10, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},

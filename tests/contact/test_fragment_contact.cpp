@@ -1,0 +1,311 @@
+// Fragment contact (sb_world_def.fragment_contact): a piece dropped on the block rests on it, no
+// node of one fragment is ever inside a tet of another, momentum is kept through a collision,
+// the paper's press with its broken pieces stays deterministic, bad values are refused.
+//
+// The penetration check is the test's own (barycentric coordinates from 4x4 determinants over
+// the public queries), not the library's narrow phase.
+#include "contact/fragment_contact.hpp"
+#include "support.hpp"
+
+namespace {
+
+struct Frame {
+  std::vector<double> x;
+  std::vector<int32_t> tets, tet_fragment, node_fragment;
+  int32_t fragments = 0;
+};
+
+Frame frame_of(const sb_world* w) {
+  Frame f;
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  f.x.resize(size_t(3 * c.nodes));
+  f.tets.resize(size_t(4 * c.tets));
+  f.tet_fragment.resize(size_t(c.tets));
+  f.node_fragment.assign(size_t(c.nodes), -1);
+  SB_CHECK(sb_world_get_positions(w, f.x.data(), c.nodes));
+  SB_CHECK(sb_world_get_tets(w, f.tets.data(), c.tets));
+  SB_CHECK(sb_world_get_tet_fragments(w, f.tet_fragment.data(), c.tets));
+  SB_CHECK(sb_world_fragment_count(w, &f.fragments));
+  for (int32_t t = 0; t < c.tets; ++t)
+    for (int k = 0; k < 4; ++k)
+      f.node_fragment[size_t(f.tets[size_t(4 * t + k)])] = f.tet_fragment[size_t(t)];
+  return f;
+}
+
+double det3(const double* a, const double* b, const double* c) {
+  return a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+         a[2] * (b[0] * c[1] - b[1] * c[0]);
+}
+
+// Nodes of one fragment strictly inside a tet of another: every barycentric coordinate above
+// `margin` (a fraction of the tet's volume). Returns how many (node, tet) pairs.
+int32_t penetrations(const Frame& f, double margin = 1e-6) {
+  int32_t bad = 0;
+  const int32_t tets = int32_t(f.tet_fragment.size()), nodes = int32_t(f.node_fragment.size());
+  for (int32_t t = 0; t < tets; ++t) {
+    const double* q[4];
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (int k = 0; k < 4; ++k) {
+      q[k] = &f.x[size_t(3 * f.tets[size_t(4 * t + k)])];
+      for (int a = 0; a < 3; ++a)
+        lo[a] = std::min(lo[a], q[k][a]), hi[a] = std::max(hi[a], q[k][a]);
+    }
+    double e[3][3];
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) e[k][a] = q[k + 1][a] - q[0][a];
+    const double vol = det3(e[0], e[1], e[2]);
+    if (!(vol > 0)) continue;  // an inverted tet contains nothing
+    for (int32_t n = 0; n < nodes; ++n) {
+      if (f.node_fragment[size_t(n)] < 0 || f.node_fragment[size_t(n)] == f.tet_fragment[size_t(t)])
+        continue;
+      const double* p = &f.x[size_t(3 * n)];
+      if (p[0] <= lo[0] || p[0] >= hi[0] || p[1] <= lo[1] || p[1] >= hi[1] || p[2] <= lo[2] ||
+          p[2] >= hi[2])
+        continue;
+      double d[3];
+      for (int a = 0; a < 3; ++a) d[a] = p[a] - q[0][a];
+      // Cramer: p - q0 = b1 e0 + b2 e1 + b3 e2.
+      const double b1 = det3(d, e[1], e[2]) / vol, b2 = det3(e[0], d, e[2]) / vol,
+                   b3 = det3(e[0], e[1], d) / vol, b0 = 1 - b1 - b2 - b3;
+      if (b0 > margin && b1 > margin && b2 > margin && b3 > margin) {
+        ++bad;
+      }
+    }
+  }
+  return bad;
+}
+
+// The paper's block from a material (5 kPa, 1000 kg/m^3) anchored at the bottom, under gravity,
+// and a 2 x 2 x 2 cm piece of the same material 1 cm above its top's middle.
+sb_world* drop_world(bool fragment_contact) {
+  sb_world_def def = sb_default_world_def();
+  def.youngs_modulus = 5000;
+  def.density = 1000;
+  def.integrator = SB_INTEGRATOR_SYMPLECTIC_EULER;
+  def.dt = 5e-4;
+  def.damping_alpha = 0.2;
+  def.gravity[2] = -9.81;
+  def.fracture = 0;
+  def.fragment_contact = fragment_contact;
+  sb_world* w = sbt::paper_world(def);
+  sb_box_def piece = sb_default_box_def();
+  piece.cells[0] = piece.cells[1] = piece.cells[2] = 2;
+  piece.origin[0] = 0.04, piece.origin[1] = 0.04, piece.origin[2] = 0.06;
+  SB_CHECK(sb_world_add_box(w, &piece));
+  return w;
+}
+
+constexpr int32_t kBlockNodes = 11 * 11 * 6;  // the piece's nodes follow the block's
+
+struct PieceState {
+  double min_z = 1e300, max_speed = 0;
+};
+PieceState piece_state(const sb_world* w) {
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  std::vector<double> x(size_t(3 * c.nodes)), v(size_t(3 * c.nodes));
+  SB_CHECK(sb_world_get_positions(w, x.data(), c.nodes));
+  SB_CHECK(sb_world_get_velocities(w, v.data(), c.nodes));
+  PieceState s;
+  for (int32_t n = kBlockNodes; n < c.nodes; ++n) {
+    s.min_z = std::min(s.min_z, x[size_t(3 * n + 2)]);
+    const double* u = &v[size_t(3 * n)];
+    s.max_speed = std::max(s.max_speed, std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]));
+  }
+  return s;
+}
+
+// The block's top under the piece, averaged over the top nodes the piece's 2 x 2 cm covers.
+double top_under_piece(const sb_world* w) {
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  std::vector<double> x(size_t(3 * c.nodes));
+  SB_CHECK(sb_world_get_positions(w, x.data(), c.nodes));
+  double sum = 0;
+  int n = 0;
+  for (int i = 4; i <= 6; ++i)
+    for (int j = 4; j <= 6; ++j) sum += x[size_t(3 * ((5 * 11 + j) * 11 + i) + 2)], ++n;
+  return sum / n;
+}
+
+void piece_rests_on_the_block(void**) {
+  sb_world* w = drop_world(true);
+  int32_t fragments = 0;
+  SB_CHECK(sb_world_fragment_count(w, &fragments));
+  assert_int_equal(fragments, 2);
+  int64_t pushes = 0;
+  double z_before = 0;
+  for (int step = 0; step < 2000; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    if (step == 1599) z_before = piece_state(w).min_z;
+    pushes += w->fragments.last_pushes;
+    const int32_t bad = penetrations(frame_of(w));
+    if (bad) fail_msg("step %d: %d nodes inside a tet of another fragment", step, bad);
+  }
+  const PieceState s = piece_state(w);
+  const double top = top_under_piece(w);
+  std::printf(
+      "  piece at rest: lowest node %.5f m (%.5f m 0.2 s before), block top under it %.5f m, "
+      "fastest node %.2e m/s, %lld projections\n",
+      s.min_z, z_before, top, s.max_speed, (long long)pushes);
+  assert_true(pushes > 0);
+  // On the block (its top sags a little under the piece), not in it, and at rest: no node
+  // faster than 1 cm/s (the block still rings a little: alpha is low so that the piece falls),
+  // and the piece no lower than 0.2 s before, to a hundredth of a millimetre.
+  assert_true(s.min_z > top - 0.001 && s.min_z < top + 0.002);
+  assert_true(s.max_speed < 0.01);
+  assert_true(std::fabs(s.min_z - z_before) < 1e-5);
+  sb_world_destroy(w);
+}
+
+// Without fragment contact (the default) the piece falls through the block: the test above
+// would fail if the stage did nothing.
+void without_it_the_piece_falls_through(void**) {
+  assert_int_equal(sb_default_world_def().fragment_contact, 0);
+  sb_world* w = drop_world(false);
+  SB_CHECK(sb_world_step(w, 2000));
+  assert_true(piece_state(w).min_z < 0.02);
+  assert_int_equal(w->fragments.last_pushes, 0);
+  sb_world_destroy(w);
+}
+
+// Two free bodies, no damping, no gravity: a piece thrown at a block. The collision projects
+// and stops nodes with mass weights, so the total momentum stays what it was, and the kinetic
+// energy does not grow.
+void collision_keeps_momentum(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.youngs_modulus = 5000;
+  def.density = 1000;
+  def.integrator = SB_INTEGRATOR_SYMPLECTIC_EULER;
+  def.dt = 2e-4;
+  def.damping_alpha = 0;
+  def.fracture = 0;
+  def.fragment_contact = 1;
+  sb_world* w = nullptr;
+  SB_CHECK(sb_world_create(&def, &w));
+  sb_box_def block = sb_default_box_def();
+  block.cells[0] = block.cells[1] = 4, block.cells[2] = 2;
+  SB_CHECK(sb_world_add_box(w, &block));
+  sb_box_def piece = sb_default_box_def();
+  piece.cells[0] = piece.cells[1] = piece.cells[2] = 1;
+  piece.origin[0] = 0.015, piece.origin[1] = 0.015, piece.origin[2] = 0.025;
+  SB_CHECK(sb_world_add_box(w, &piece));
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  std::vector<double> x(size_t(3 * c.nodes)), v(size_t(3 * c.nodes), 0.0);
+  SB_CHECK(sb_world_get_positions(w, x.data(), c.nodes));
+  const int32_t block_nodes = 5 * 5 * 3;
+  for (int32_t n = block_nodes; n < c.nodes; ++n) v[size_t(3 * n + 2)] = -0.5;  // down, 0.5 m/s
+  SB_CHECK(sb_world_set_state(w, x.data(), v.data(), c.nodes));
+  sb_stats s0;
+  SB_CHECK(sb_world_get_stats(w, &s0));
+  int64_t pushes = 0;
+  for (int step = 0; step < 400; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    pushes += w->fragments.last_pushes;
+    assert_int_equal(penetrations(frame_of(w)), 0);
+  }
+  sb_stats s1;
+  SB_CHECK(sb_world_get_stats(w, &s1));
+  std::printf("  momentum z %.12e -> %.12e kg m/s, kinetic %.6e -> %.6e J, %lld projections\n",
+              s0.momentum[2], s1.momentum[2], s0.kinetic_energy, s1.kinetic_energy,
+              (long long)pushes);
+  assert_true(pushes > 0);
+  const double p0 = std::fabs(s0.momentum[2]);
+  for (int k = 0; k < 3; ++k) assert_true(std::fabs(s1.momentum[k] - s0.momentum[k]) <= 1e-9 * p0);
+  assert_true(s1.kinetic_energy <= s0.kinetic_energy * 1.001);
+  // The block took the push: its centre of mass moves down.
+  SB_CHECK(sb_world_get_velocities(w, v.data(), c.nodes));
+  double vz = 0;
+  for (int32_t n = 0; n < block_nodes; ++n) vz += v[size_t(3 * n + 2)];
+  assert_true(vz < 0);
+  sb_world_destroy(w);
+}
+
+// The paper's press with fragment contact: pieces break off under the sphere and are kept out
+// of the body. Pieces can break off already overlapping (the two lips of a crack are one
+// fragment, and nothing keeps them apart, until the crack runs through), and the sphere keeps
+// crushing them into the body, so the press is not free of overlaps at every step as the drop
+// is: it counts (node, tet) overlaps summed over the steps, against the same press without
+// fragment contact. Two runs give the same state bit for bit.
+void paper_press_with_pieces(void**) {
+  uint64_t h[3] = {0, 0, 0};
+  int64_t overlaps[3] = {0, 0, 0}, pushes[3] = {0, 0, 0};
+  for (int run = 0; run < 3; ++run) {
+    sb_world_def def = sb_default_world_def();
+    def.fragment_contact = run < 2;
+    sb_world* w = sbt::paper_world(def);
+    sb_tool_def t = sb_default_tool_def();
+    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
+    int32_t id = -1;
+    SB_CHECK(sb_tool_create(w, &t, &id));
+    for (int k = 0; k < 250; ++k) {
+      sb_pose p = t.pose;
+      p.position[2] = 0.07 - 0.0002 * k;
+      p.position[0] = 0.05 + 0.00005 * k;
+      SB_CHECK(sb_tool_set_pose(w, id, &p));
+      SB_CHECK(sb_world_step(w, 1));
+      pushes[run] += w->fragments.last_pushes;
+      overlaps[run] += penetrations(frame_of(w));
+    }
+    sbt::check_topology(w);
+    int32_t fragments = 0;
+    SB_CHECK(sb_world_fragment_count(w, &fragments));
+    std::printf(
+        "  paper press, fragment contact %s: %d fragments, %lld projections, %lld "
+        "overlaps over the steps\n",
+        run < 2 ? "on" : "off", fragments, (long long)pushes[run], (long long)overlaps[run]);
+    assert_true(fragments > 1);
+    h[run] = sbt::hash(w);
+    sb_world_destroy(w);
+  }
+  assert_true(h[0] == h[1]);
+  assert_true(pushes[0] > 0 && pushes[2] == 0);
+  assert_true(overlaps[2] > 0);
+  assert_true(overlaps[0] * 5 <= overlaps[2]);
+}
+
+void bad_value_is_refused(void**) {
+  sb_world* w = sbt::paper_world();
+  sb_world_def def = sb_default_world_def();
+  def.fragment_contact = 2;
+  assert_int_equal(sb_world_set_def(w, &def), SB_ERR_RANGE);
+  assert_non_null(std::strstr(sb_last_error(), "fragment_contact"));
+  sb_world_def now;
+  SB_CHECK(sb_world_get_def(w, &now));
+  assert_int_equal(now.fragment_contact, 0);
+  sb_world* w2 = nullptr;
+  assert_int_equal(sb_world_create(&def, &w2), SB_ERR_RANGE);
+  assert_null(w2);
+  sb_world_destroy(w);
+}
+
+// The library's own narrow-phase test against the test's barycentric one on a unit tet.
+void point_in_tet_matches(void**) {
+  sb_world* w = nullptr;
+  sb_world_def def = sb_default_world_def();
+  SB_CHECK(sb_world_create(&def, &w));
+  const double pos[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const int32_t tet[4] = {0, 1, 2, 3};
+  SB_CHECK(sb_world_add_mesh(w, pos, 4, tet, 1));
+  const double inside[3] = {0.2, 0.2, 0.2}, outside[3] = {0.5, 0.5, 0.5}, face[3] = {0.3, 0.3, 0};
+  assert_true(sb::point_in_tet(w->topo, w->pos(), 0, inside, 1e-12));
+  assert_false(sb::point_in_tet(w->topo, w->pos(), 0, outside, 1e-12));
+  assert_false(sb::point_in_tet(w->topo, w->pos(), 0, face, 1e-12));
+  sb_world_destroy(w);
+}
+
+}  // namespace
+
+int main() {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(piece_rests_on_the_block),
+      cmocka_unit_test(without_it_the_piece_falls_through),
+      cmocka_unit_test(collision_keeps_momentum),
+      cmocka_unit_test(paper_press_with_pieces),
+      cmocka_unit_test(bad_value_is_refused),
+      cmocka_unit_test(point_in_tet_matches),
+  };
+  return cmocka_run_group_tests(tests, nullptr, nullptr);
+}
