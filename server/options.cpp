@@ -14,6 +14,9 @@ void usage(FILE* to) {
                "  --offline         run the scene as fast as possible and print a JSON summary\n"
                "  --lcm-url URL     real-time mode: trade poses for forces over LCM at this URL\n"
                "  --rate HZ         real-time loop rate (default 1000)\n"
+               "  --clock MODE      fixed (default): steps on the loop's own deadlines; device:\n"
+               "                    a pose's arrival starts the step at once (the device's servo\n"
+               "                    loop sets the rate), the clock steps only when poses stop\n"
                "  --deterministic   real-time mode without a clock: each received pose advances\n"
                "                    exactly one step (replaying a log gives identical forces)\n"
                "  --dump DIR        write numbered PNG frames of the body into DIR\n"
@@ -44,6 +47,14 @@ int parse_options(int argc, char** argv, Options& o, bool* exit_now) {
       o.offline = true;
     } else if (!std::strcmp(a, "--deterministic")) {
       o.deterministic = true;
+    } else if (!std::strcmp(a, "--clock") && has_value) {
+      const char* c = argv[++i];
+      if (!std::strcmp(c, "device"))
+        o.device_clock = true;
+      else if (!std::strcmp(c, "fixed"))
+        o.device_clock = false;
+      else
+        return bad("--clock must be fixed or device, got", c);
     } else if (!std::strcmp(a, "--scene") && has_value) {
       o.scene_path = argv[++i];
     } else if (!std::strcmp(a, "--lcm-url") && has_value) {

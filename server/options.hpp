@@ -11,6 +11,7 @@ struct Options {
   std::string lcm_url;         // empty: LCM_DEFAULT_URL or the library default
   double rate_hz = 1000;       // loop rate
   bool deterministic = false;  // one step per received pose instead of a fixed rate (replay)
+  bool device_clock = false;   // --clock device: a pose's arrival starts the step
   // Render dumps (both modes).
   std::string dump_dir;         // empty: no dumps
   int dump_every = 10;          // steps (offline) or ticks between frames

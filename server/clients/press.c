@@ -27,6 +27,10 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <time.h>
+#include <unistd.h>
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <poll.h>
 
 #include <lcm/lcm.h>
 
@@ -67,11 +71,14 @@ typedef struct {
   FILE* csv;
   softbreak_tool_force_t_subscription_t* force_sub;
   softbreak_fracture_event_t_subscription_t* fracture_sub;
+  int32_t source; /* this client's id in its poses, echoed in the forces */
 } State;
 
 /* Twice the server's default watchdog (50 ms): a bridge zeroes the force after this long without
  * one from the server. */
 #define FORCE_TIMEOUT_US 100000
+/* Between attempts while the hub is away: forces return within about 10 ms of its return. */
+#define RECONNECT_US 10000
 
 static volatile sig_atomic_t g_stop = 0;
 static void on_signal(int sig) {
@@ -128,8 +135,8 @@ static void on_force(const lcm_recv_buf_t* rbuf, const char* channel,
   } else if (s->magnitude < s->after_peak_min) {
     s->after_peak_min = s->magnitude;
   }
-  /* The first force that answers a pose gives its round trip; later ones repeat it. */
-  if (m->pose_seq >= 0 && m->pose_seq != s->last_answered_seq) {
+  /* The first force that answers a pose of ours gives its round trip; later ones repeat it. */
+  if (m->pose_source == s->source && m->pose_seq >= 0 && m->pose_seq != s->last_answered_seq) {
     const int slot = (int)(m->pose_seq % SEND_RING);
     s->last_answered_seq = m->pose_seq;
     if (s->sent_seq[slot] == m->pose_seq) {
@@ -153,10 +160,43 @@ static void on_fracture(const lcm_recv_buf_t* rbuf, const char* channel,
 
 /* (Re)connects: with tcpq a hub that is down leaves lcm_get_fileno() at -1, and then
  * lcm_handle_timeout() would abort, so the fd is checked and the lcm_t made again. */
+/* tcpq: does the hub accept a TCP connection now? (LCM prints on every failed attempt.) */
+static int hub_listening(const char* url) {
+  const char* colon;
+  struct sockaddr_in sa;
+  int fd, ok;
+  char host[64] = "127.0.0.1";
+  if (strncmp(url, "tcpq://", 7) != 0) return 1;
+  colon = strrchr(url + 7, ':');
+  memset(&sa, 0, sizeof sa);
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons((uint16_t)(colon ? atoi(colon + 1) : 7700));
+  if (colon && colon > url + 7 && (size_t)(colon - url - 7) < sizeof host) {
+    memcpy(host, url + 7, (size_t)(colon - url - 7));
+    host[colon - url - 7] = 0;
+  }
+  if (inet_pton(AF_INET, host, &sa.sin_addr) != 1) return 1; /* a name: let LCM resolve it */
+  fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+  if (fd < 0) return 0;
+  ok = connect(fd, (struct sockaddr*)&sa, sizeof sa) == 0;
+  if (!ok && errno == EINPROGRESS) {
+    struct pollfd p;
+    int err = 0;
+    socklen_t len = sizeof err;
+    p.fd = fd;
+    p.events = POLLOUT;
+    ok = poll(&p, 1, 50) == 1 && getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len) == 0 && !err;
+  }
+  close(fd);
+  return ok;
+}
+
 static lcm_t* connect_lcm(const char* url, State* s) {
-  lcm_t* lc = lcm_create(url);
+  lcm_t* lc;
   int fd;
   const int one = 1;
+  if (!hub_listening(url)) return NULL;
+  lc = lcm_create(url);
   if (!lc) return NULL;
   s->force_sub = softbreak_tool_force_t_subscribe(lc, "SOFTBREAK_TOOL_FORCE", on_force, s);
   s->fracture_sub = softbreak_fracture_event_t_subscribe(lc, "SOFTBREAK_FRACTURE", on_fracture, s);
@@ -273,6 +313,7 @@ int main(int argc, char** argv) {
   }
   for (i = 0; i < SEND_RING; ++i) s->sent_seq[i] = -1;
   s->last_answered_seq = -1;
+  s->source = (int32_t)(getpid() & 0x7FFFFFFF); /* distinct from other bridges on the hub */
   if (a.csv) {
     s->csv = fopen(a.csv, "w");
     if (!s->csv) {
@@ -299,12 +340,13 @@ int main(int argc, char** argv) {
     if (a.duration > 0 ? t >= a.duration : (s->broke || t >= a.timeout)) break;
     if (!lc && now_us() >= next_connect) {
       lc = connect_lcm(a.url, s);
-      if (!lc) next_connect = now_us() + 200000;
+      if (!lc) next_connect = now_us() + RECONNECT_US;
     }
     /* One pose per period, on absolute deadlines. */
     memset(&p, 0, sizeof p);
     p.utime = now_us();
     p.seq = seq++;
+    p.source = s->source;
     p.tool = 0;
     pose_at(&a, t, p.position);
     p.orientation[0] = 1;
@@ -328,7 +370,7 @@ int main(int argc, char** argv) {
         if (lc) {
           disconnect_lcm(lc, s);
           lc = NULL;
-          next_connect = now_us() + 200000;
+          next_connect = now_us() + RECONNECT_US;
           fprintf(stderr, "softbreak-press: connection lost; reconnecting\n");
         }
         ts.tv_sec = (time_t)(next_ns / 1000000000);

@@ -31,6 +31,19 @@ import time
 SEND_RING = 4096  # send times by seq, for matching answers
 FORCE_TIMEOUT = 0.1  # s, twice the server's default watchdog: zero the force after this long
 # without one from the server
+RECONNECT = 0.01  # s between attempts while the hub is away: forces return within ~10 ms of it
+
+
+def hub_listening(url):
+    """tcpq: does the hub accept a TCP connection now? (LCM prints on every failed attempt.)"""
+    if not url.startswith("tcpq://"):
+        return True
+    host, _, port = url[7:].split("?")[0].rpartition(":")
+    try:
+        socket.create_connection((host or "127.0.0.1", int(port or 7700)), timeout=0.05).close()
+        return True
+    except OSError:
+        return False
 
 
 def parse_args():
@@ -47,6 +60,8 @@ def parse_args():
     p.add_argument("--timeout", type=float, default=10, help="give up after this long, s (10)")
     p.add_argument("--give-way", type=float, default=0.8,
                    help="broken when the force falls below this fraction of its peak (0.8)")
+    p.add_argument("--source", type=int, default=os.getpid() & 0x7FFFFFFF,
+                   help="this client's id in its poses, echoed in the forces (default: the pid)")
     p.add_argument("--types", help="folder holding the generated 'softbreak' Python package")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
     a = p.parse_args()
@@ -87,10 +102,13 @@ class Press:
         self.force_at = None  # monotonic time of the last force
         self.stale = False  # no force for FORCE_TIMEOUT s: rendering zero
         self.force_timeouts = 0
+        self.refused = 0
 
     def connect(self):
         """(Re)connects. With tcpq a lost hub leaves fileno() at -1, and LCM's handle_timeout()
         would then abort, so the fd is checked here and the LCM object made again."""
+        if not hub_listening(self.a.url):
+            return None
         try:
             lc = self.lcm.LCM(self.a.url)
         except RuntimeError:  # no hub (yet)
@@ -110,6 +128,8 @@ class Press:
         m = self.t.tool_force_t.decode(data)
         if m.tool != 0:
             return
+        if m.refusal != 0 and m.refused_source == self.a.source:
+            self.refused += 1  # a pose of ours was refused (REFUSAL_* in m.refusal)
         now = int(time.monotonic() * 1e6)
         self.forces += 1
         self.force_at, self.stale = time.monotonic(), False
@@ -120,8 +140,8 @@ class Press:
             self.peak = self.after_peak_min = self.magnitude
         else:
             self.after_peak_min = min(self.after_peak_min, self.magnitude)
-        # The first force that answers a pose gives its round trip; later ones repeat it.
-        if m.pose_seq >= 0 and m.pose_seq != self.last_answered:
+        # The first force that answers a pose of ours gives its round trip; later ones repeat it.
+        if m.pose_source == self.a.source and m.pose_seq >= 0 and m.pose_seq != self.last_answered:
             self.last_answered = m.pose_seq
             slot = m.pose_seq % SEND_RING
             if self.sent_seq[slot] == m.pose_seq:
@@ -146,10 +166,11 @@ class Press:
             if self.lc is None and time.monotonic() >= self.next_connect:
                 self.lc = self.connect()
                 if self.lc is None:
-                    self.next_connect = time.monotonic() + 0.2
+                    self.next_connect = time.monotonic() + RECONNECT
             p = self.t.tool_pose_t()
             p.utime = int(time.monotonic() * 1e6)  # our own clock: only we read it back
             p.seq = seq
+            p.source = a.source
             p.tool = 0
             p.position = pose_at(a, t)
             p.orientation = [1.0, 0.0, 0.0, 0.0]
@@ -172,7 +193,7 @@ class Press:
                 if self.lc is None or self.lc.fileno() < 0:
                     if self.lc is not None:
                         self.lc = None
-                        self.next_connect = time.monotonic() + 0.2
+                        self.next_connect = time.monotonic() + RECONNECT
                         print("press.py: connection lost; reconnecting", file=sys.stderr)
                     time.sleep(left)
                     break
@@ -205,7 +226,7 @@ class Press:
             "answered": len(r), "rtt_us": {"p50": q(0.5), "p99": q(0.99), "max": q(1.0)},
             "peak_force": self.peak, "min_force_after_peak": self.after_peak_min,
             "last_force": self.magnitude, "splits": self.splits, "broke": broke,
-            "force_timeouts": self.force_timeouts}), flush=True)
+            "force_timeouts": self.force_timeouts, "refused": self.refused}), flush=True)
         return 0 if a.duration > 0 or broke else 1
 
 

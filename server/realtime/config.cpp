@@ -37,11 +37,29 @@ const NumberKey kNumbers[] = {
     {"max_phase_step", &Config::max_phase_step, 0, 1e-3},
     {"reconnect_min", &Config::reconnect_min, 1e-3, 60},
     {"reconnect_max", &Config::reconnect_max, 1e-3, 600},
+    {"device_timeout", &Config::device_timeout, 1e-4, 1},
+    {"ramp_down", &Config::ramp_down, 0, 1},
+    {"coupling_stiffness", &Config::coupling_stiffness, 0, 1e7},
+    {"coupling_damping", &Config::coupling_damping, 0, 1e5},
+    {"coupling_mass", &Config::coupling_mass, 1e-6, 100},
 };
 const BoolKey kBools[] = {
     {"realtime_priority", &Config::realtime_priority},
     {"lock_memory", &Config::lock_memory},
     {"phase_lock", &Config::phase_lock},
+    {"passivity_control", &Config::passivity_control},
+};
+
+// Device classes by their data sheets' peak force and the stiffness they render stably: the
+// coupling spring is set to that stiffness (Adams & Hannaford 1999: the coupling bounds the
+// impedance the device is asked to show), with a damping ratio of 0.5 on the default 10 g tool.
+struct Preset {
+  const char* name;
+  double max_force, stiffness, damping;
+};
+const Preset kPresets[] = {
+    {"touch", 3.3, 400, 2.0},    // desktop pen devices (3D Systems Touch class): 3.3 N, 400 N/m
+    {"omega", 12.0, 5000, 7.0},  // parallel-linkage devices (Force Dimension omega class)
 };
 
 std::string show(double v) {
@@ -79,6 +97,13 @@ bool parse_section(const json& root, Config& cfg, std::string& error) {
       }
       cfg.*k.field = it->get<bool>();
     }
+    if (key == "device") {
+      known = true;
+      if (!it->is_string() || !apply_device_preset(it->get<std::string>(), cfg)) {
+        error = field + " must be one of \"touch\", \"omega\"";
+        return false;
+      }
+    }
     if (key == "priority") {
       known = true;
       if (!it->is_number_integer()) {
@@ -97,6 +122,17 @@ bool parse_section(const json& root, Config& cfg, std::string& error) {
 }
 
 }  // namespace
+
+bool apply_device_preset(const std::string& name, Config& cfg) {
+  for (const Preset& p : kPresets) {
+    if (name != p.name) continue;
+    cfg.max_force = p.max_force;
+    cfg.coupling_stiffness = p.stiffness;
+    cfg.coupling_damping = p.damping;
+    return true;
+  }
+  return false;
+}
 
 bool validate_config(const Config& cfg, std::string& error) {
   if (!(cfg.rate_hz >= 1 && cfg.rate_hz <= 100000)) {

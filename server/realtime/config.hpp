@@ -6,8 +6,12 @@
 namespace sbs::rt {
 
 struct Config {
-  double rate_hz = 1000;       // loop rate; one tick advances the world by 1 / rate_hz
-  bool deterministic = false;  // one step per received pose instead of a fixed rate (replay)
+  double rate_hz = 1000;          // loop rate; one tick advances the world by 1 / rate_hz
+  bool deterministic = false;     // one step per received pose instead of a fixed rate (replay)
+  bool device_clock = false;      // --clock device: a pose's arrival starts the step at once (the
+                                  // device's servo loop sets the rate); the clock steps only when
+                                  // no pose came for device_timeout, so the watchdog still trips
+  double device_timeout = 0.002;  // s: device clock, the longest wait for a pose before a step
   // --- safety (all in scene units: metres, newtons, seconds by default) ---
   double max_tool_speed = 2.0;         // a pose farther from the last accepted one than this
                                        // speed allows over the time between them is refused
@@ -18,6 +22,15 @@ struct Config {
                                        // is max_force_rate / rate_hz); 0 = no bound
   double max_torque_rate = 50.0;       // N m/s, same for the torque; 0 = no bound
   double watchdog = 0.05;              // s without a valid pose before a tool's force is zero
+                                       // (at once: no ramp)
+  double ramp_down = 0.02;             // s: PAUSE and shutdown take the force to zero linearly
+                                       // over this long (0: at once)
+  // --- virtual coupling (Adams & Hannaford 1999) and passivity (Hannaford & Ryu 2002) ---
+  double coupling_stiffness = 0;   // N/m between the device and the simulated tool; 0: none (the
+                                   // tool is where the device is)
+  double coupling_damping = 0;     // N s/m, in parallel with the spring
+  double coupling_mass = 0.01;     // kg: the simulated tool's mass
+  bool passivity_control = false;  // add damping whenever the observed energy would go negative
   // --- outputs ---
   double display_rate = 60;  // Hz: node positions (and topology when it changed)
   double status_rate = 10;   // Hz: server_status_t
@@ -29,9 +42,15 @@ struct Config {
   double phase_lead = 250e-6;     // s: how long before a tick a pose should arrive
   double max_phase_step = 5e-6;   // s: the most one tick may move the phase
   // --- connection ---
-  double reconnect_min = 0.02;  // s: first retry after the LCM connection is lost
-  double reconnect_max = 1.0;   // s: retries back off (doubling) up to this
+  // The retry is a non-blocking TCP connect to the hub (microseconds on loopback), so a short
+  // ceiling costs nothing and gets forces back within about reconnect_max of the hub's return.
+  double reconnect_min = 0.002;  // s: first retry after the LCM connection is lost
+  double reconnect_max = 0.01;   // s: retries back off (doubling) up to this
 };
+
+// A device preset ("device": NAME in the "server" section): the force clamp and the coupling of
+// a class of device. Returns false for an unknown name.
+bool apply_device_preset(const std::string& name, Config& cfg);
 
 // Reads the "server" section of the scene file at scene_path into cfg; absent keys keep their
 // value. Returns false with a message naming the file and the field on a bad value.

@@ -1,5 +1,6 @@
 #include "realtime/core.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -39,9 +40,30 @@ int check_pose(const Pose& p, int tool_count, double quaternion_tolerance) {
   return -1;
 }
 
+namespace {
+double dot(const double a[3], const double b[3]) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+}  // namespace
+
+int JumpGate::offer(const double p[3], int64_t now_ns, bool* place) {
+  // The allowance grows with the time since the last pose that passed (at least one period).
+  const bool fresh = !ever_ || now_ns - passed_ns_ > watchdog_ns_;
+  if (!fresh) {
+    const double d[3] = {p[0] - position_[0], p[1] - position_[1], p[2] - position_[2]};
+    const int64_t elapsed = std::max(period_ns_, now_ns - passed_ns_);
+    if (std::sqrt(dot(d, d)) > max_speed_ * double(elapsed) * 1e-9) return kRefuseTooFast;
+  }
+  std::memcpy(position_, p, sizeof position_);
+  passed_ns_ = now_ns;
+  ever_ = true;
+  *place = fresh;
+  return -1;
+}
+
 void Limiter::apply(const double in[3], double out[3], bool* clamped, bool* limited) {
   double v[3] = {in[0], in[1], in[2]};
-  double m = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  double m = std::sqrt(dot(v, v));
   if (!std::isfinite(m)) {  // the last line of defence: never a NaN or infinity to a device
     v[0] = v[1] = v[2] = m = 0;
     *clamped = true;
@@ -51,14 +73,38 @@ void Limiter::apply(const double in[3], double out[3], bool* clamped, bool* limi
     *clamped = true;
   }
   if (max_step_ > 0) {
-    const double d[3] = {v[0] - last_[0], v[1] - last_[1], v[2] - last_[2]};
-    const double dm = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    // The nearest point r of the segment [0, last]: getting there is a fall, and free.
+    const double l2 = dot(last_, last_);
+    const double s = l2 > 0 ? std::clamp(dot(v, last_) / l2, 0.0, 1.0) : 0.0;
+    const double r[3] = {s * last_[0], s * last_[1], s * last_[2]};
+    const double d[3] = {v[0] - r[0], v[1] - r[1], v[2] - r[2]};
+    const double dm = std::sqrt(dot(d, d));
     if (dm > max_step_) {
-      for (int i = 0; i < 3; ++i) v[i] = last_[i] + d[i] * (max_step_ / dm);
+      for (int i = 0; i < 3; ++i) v[i] = r[i] + d[i] * (max_step_ / dm);
       *limited = true;
     }
   }
   for (int i = 0; i < 3; ++i) out[i] = last_[i] = v[i];
+}
+
+bool PassivityPort::apply(double f[3], const double v[3], double dt, bool control, double max_force,
+                          bool* clamped) {
+  bool acted = false;
+  const double v2 = dot(v, v);
+  const double next = energy_ - dot(f, v) * dt;
+  if (control && next < 0 && v2 > 1e-18) {
+    // Hannaford & Ryu 2002, eq. 12 (impedance causality): the damping that dissipates -E now.
+    const double alpha = -next / (dt * v2);
+    for (int i = 0; i < 3; ++i) f[i] -= alpha * v[i];
+    const double m = std::sqrt(dot(f, f));
+    if (m > max_force) {
+      for (int i = 0; i < 3; ++i) f[i] *= max_force / m;
+      *clamped = true;
+    }
+    acted = true;
+  }
+  energy_ -= dot(f, v) * dt;
+  return acted;
 }
 
 Core::~Core() {
@@ -83,13 +129,20 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
   period_ns_ = int64_t(std::llround(1e9 / cfg.rate_hz));
   watchdog_ns_ = int64_t(std::llround(cfg.watchdog * 1e9));
   max_speed_ = cfg.max_tool_speed;
+  max_force_ = cfg.max_force;
+  coupling_k_ = cfg.coupling_stiffness;
+  coupling_b_ = cfg.coupling_damping;
+  coupling_m_ = cfg.coupling_mass;
+  passivity_control_ = cfg.passivity_control;
+  ramp_ticks_ = int64_t(std::llround(cfg.ramp_down * cfg.rate_hz));
   tools_.assign(ids.size(), Tool());
   for (size_t i = 0; i < ids.size(); ++i) {
     Tool& t = tools_[i];
     t.id = ids[i];
     sb_tool_get_def(world_, t.id, &t.def);
-    t.pose = t.def.pose;
+    t.pose = t.world_pose = t.def.pose;
     t.accepted_ns = now_ns;
+    t.gate.configure(max_speed_, period_ns_, watchdog_ns_);
     t.force.configure(cfg.max_force, cfg.max_force_rate / cfg.rate_hz);
     t.torque.configure(cfg.max_torque, cfg.max_torque_rate / cfg.rate_hz);
   }
@@ -102,42 +155,93 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
   return true;
 }
 
-int Core::offer_pose(const Pose& p, int64_t now_ns) {
+int Core::offer_pose(const Pose& p, int64_t now_ns, bool gated) {
   Tool& t = tools_[size_t(p.tool)];
-  double d2 = 0;
-  for (int i = 0; i < 3; ++i) {
-    const double d = p.position[i] - t.pose.position[i];
-    d2 += d * d;
+  bool place = p.place;
+  if (!gated) {
+    if (t.gate.offer(p.position, now_ns, &place) >= 0) {
+      ++counters_.too_fast;
+      return kRefuseTooFast;
+    }
   }
-  // The allowance grows with the time since the last accepted pose (at least one tick). A
-  // tool's first pose, and the first after the watchdog tripped, have no recent reading of the
-  // device to be compared with: they are taken from anywhere and placed there, not swept (the
-  // path in between is unknown; sweeping it would drag the body along, and a refused far pose
-  // would otherwise lock the tool out until the device came back to it).
-  const int64_t elapsed = std::max(period_ns_, now_ns - t.accepted_ns);
-  const bool fresh = !t.ever_accepted || now_ns - t.accepted_ns > watchdog_ns_;
-  const double allowed = max_speed_ * double(elapsed) * 1e-9;
-  if (!fresh && std::sqrt(d2) > allowed) {
-    ++counters_.too_fast;
-    return kRefuseTooFast;
-  }
+  // A tool's first pose, and the first after the watchdog tripped, have no recent reading of
+  // the device to be compared with: they are placed there, not swept (the path in between is
+  // unknown; sweeping it would drag the body along, and a refused far pose would otherwise lock
+  // the tool out until the device came back to it).
+  place = place || !t.ever_accepted || now_ns - t.accepted_ns > watchdog_ns_;
   sb_pose pose;
   std::memcpy(pose.position, p.position, sizeof pose.position);
   std::memcpy(pose.orientation, p.orientation, sizeof pose.orientation);
-  const sb_status st =
-      fresh ? sb_tool_place(world_, t.id, &pose) : sb_tool_set_pose(world_, t.id, &pose);
-  if (st != SB_OK) {  // check_pose ran: not expected
-    ++counters_.too_fast;
-    return kRefuseTooFast;
+  if (!coupled() || place) {
+    // Coupled, a placed pose puts the simulated tool there at rest too; otherwise the tick
+    // moves it through the coupling.
+    const sb_status st =
+        place ? sb_tool_place(world_, t.id, &pose) : sb_tool_set_pose(world_, t.id, &pose);
+    if (st != SB_OK) {  // check_pose ran: not expected
+      ++counters_.too_fast;
+      return kRefuseTooFast;
+    }
+    t.world_pose = pose;
+  }
+  if (place) {
+    for (int i = 0; i < 3; ++i) t.tool_v[i] = t.body_force[i] = 0;
+    t.have_prev = false;  // a placement is not a motion of the device
   }
   t.pose = pose;
   t.ever_accepted = true;
   t.accepted_ns = now_ns;
+  t.out.pose_source = p.source;
   t.out.pose_seq = p.seq;
   t.out.pose_utime = p.utime;
   t.out.pose_recv_ns = p.recv_ns;
   ++counters_.applied;
   return -1;
+}
+
+void Core::set_paused(bool paused) {
+  paused_ = paused;
+}
+
+void Core::begin_stop() {
+  stopping_ = true;
+}
+
+// Virtual coupling (Adams & Hannaford 1999): the simulated tool, of mass m, hangs on a spring k
+// and damper b from the device, and the body pushes it with the force of the last step. The
+// spring-damper is integrated implicitly (backward Euler), so the coupling alone is stable for
+// any k and b; the body's force enters explicitly.
+void Core::couple(Tool& t) {
+  const double dt = double(period_ns_) * 1e-9;
+  const double k = coupling_k_, b = coupling_b_, m = coupling_m_;
+  double* x = t.world_pose.position;
+  const double* xd = t.pose.position;
+  const double denom = m / dt + k * dt + b;
+  for (int i = 0; i < 3; ++i) {
+    t.tool_v[i] =
+        (m * t.tool_v[i] / dt + t.body_force[i] + k * (xd[i] - x[i]) + b * t.device_v[i]) / denom;
+    x[i] += dt * t.tool_v[i];
+  }
+  std::memcpy(t.world_pose.orientation, t.pose.orientation, sizeof t.world_pose.orientation);
+  sb_tool_set_pose(world_, t.id, &t.world_pose);
+}
+
+void Core::ramp(Tool& t, int8_t state) {
+  ToolOut& o = t.out;
+  if (t.ramp_tick < 0) {
+    std::memcpy(t.ramp_force, o.force, sizeof o.force);
+    std::memcpy(t.ramp_torque, o.torque, sizeof o.torque);
+    t.ramp_tick = 0;
+  }
+  ++t.ramp_tick;
+  const double s =
+      ramp_ticks_ > 0 ? std::max(0.0, 1.0 - double(t.ramp_tick) / double(ramp_ticks_)) : 0.0;
+  for (int i = 0; i < 3; ++i) {
+    o.force[i] = s * t.ramp_force[i];
+    o.torque[i] = s * t.ramp_torque[i];
+  }
+  t.force.set_last(o.force);  // a resume rises from here within the bound
+  t.torque.set_last(o.torque);
+  o.state = state;
 }
 
 sb_world* Core::swap_world(sb_world* fresh) {
@@ -146,7 +250,10 @@ sb_world* Core::swap_world(sb_world* fresh) {
   // The tools stay where the devices are, placed (not swept from the scene's start poses), and
   // the force limiters keep their last outputs, so the rendered force moves from the old
   // world's to the new one's within the rate bound.
-  for (Tool& t : tools_) sb_tool_place(world_, t.id, &t.pose);
+  for (Tool& t : tools_) {
+    sb_tool_place(world_, t.id, &t.world_pose);
+    for (int i = 0; i < 3; ++i) t.tool_v[i] = t.body_force[i] = 0;
+  }
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
@@ -157,15 +264,29 @@ sb_world* Core::swap_world(sb_world* fresh) {
 }
 
 bool Core::tick(int64_t now_ns) {
+  const double dt = double(period_ns_) * 1e-9;
+  for (Tool& t : tools_) {  // the device's velocity over the last tick (passivity, coupling)
+    for (int i = 0; i < 3; ++i) {
+      t.device_v[i] = t.have_prev ? (t.pose.position[i] - t.device_prev[i]) / dt : 0.0;
+      t.device_prev[i] = t.pose.position[i];
+    }
+    t.have_prev = t.ever_accepted;
+  }
   bool stable = true;
-  if (!paused_) {
+  if (!paused_ && !stopping_) {
+    if (coupled())
+      for (Tool& t : tools_)
+        if (t.ever_accepted && now_ns - t.accepted_ns <= watchdog_ns_) couple(t);
     const int32_t before = nodes_;
     if (sb_world_step(world_, 1) != SB_OK) {
       ++counters_.unstable;  // the library rolled the step back; the world is as it was
       stable = false;
       // The tools are still where the refused step started: placing them at their poses keeps
       // the next step from sweeping the same path and failing the same way, tick after tick.
-      for (Tool& t : tools_) sb_tool_place(world_, t.id, &t.pose);
+      for (Tool& t : tools_) {
+        sb_tool_place(world_, t.id, &t.world_pose);
+        for (int i = 0; i < 3; ++i) t.tool_v[i] = 0;
+      }
     }
     sb_step_events ev;
     sb_world_get_events(world_, &ev);
@@ -190,20 +311,37 @@ bool Core::tick(int64_t now_ns) {
     o.clamped = o.limited = false;
     double f[3] = {0, 0, 0}, tq[3] = {0, 0, 0};
     sb_tool_get_wrench(world_, t.id, f, tq, &o.contacts);
-    if (starved || paused_) {
-      // Safety first: no bounded ramp down, the device lets go at once.
+    if (stable) std::memcpy(t.body_force, f, sizeof t.body_force);
+    bool control = false;
+    if (starved) {
+      // Safety first: no ramp, the device lets go at once.
       t.force.zero();
       t.torque.zero();
       for (int i = 0; i < 3; ++i) o.force[i] = o.torque[i] = 0;
       o.state = paused_ ? kStatePaused : kStateWatchdog;
+      t.ramp_tick = -1;
+    } else if (paused_ || stopping_) {
+      ramp(t, stopping_ ? kStateStopping : kStatePaused);
     } else if (!stable) {
       // A refused step made no new force (the library kept the last step's wrench): the device
       // holds what it rendered last, rather than dropping to zero and back on each refusal.
       o.state = kStateRunning;
     } else {
+      if (coupled()) {
+        // The coupling's force on the device: the spring-damper pulls it toward the tool.
+        for (int i = 0; i < 3; ++i)
+          f[i] = coupling_k_ * (t.world_pose.position[i] - t.pose.position[i]) +
+                 coupling_b_ * (t.tool_v[i] - t.device_v[i]);
+      }
       t.force.apply(f, o.force, &o.clamped, &o.limited);
       t.torque.apply(tq, o.torque, &o.clamped, &o.limited);
       o.state = kStateRunning;
+      t.ramp_tick = -1;
+      control = passivity_control_;
+    }
+    if (t.port.apply(o.force, t.device_v, dt, control, max_force_, &o.clamped)) {
+      ++counters_.passivity_corrections;
+      t.force.set_last(o.force);
     }
   }
   ++ticks_;
@@ -238,7 +376,7 @@ void Core::copy_tets(int32_t* out4) const {
 }
 
 void Core::tool_pose(int tool, float position[3], float orientation[4]) const {
-  const sb_pose& p = tools_[size_t(tool)].pose;
+  const sb_pose& p = tools_[size_t(tool)].world_pose;  // the simulated tool
   for (int i = 0; i < 3; ++i) position[i] = float(p.position[i]);
   for (int i = 0; i < 4; ++i) orientation[i] = float(p.orientation[i]);
 }

@@ -1,5 +1,6 @@
-// The server's simulation core, shared by the fixed-rate and the deterministic loops: the world,
-// per-tool safety state (jump test, watchdog, force clamp and bounded change) and the copies the
+// The server's simulation core, shared by the fixed-rate, device-clocked and deterministic loops:
+// the world, per-tool safety state (jump test, watchdog, force clamp and bounded rise, ramps),
+// the optional virtual coupling and the passivity observer and controller, and the copies the
 // outputs need. No threads, no I/O, and no allocation after init().
 #pragma once
 #include <cstdint>
@@ -32,24 +33,54 @@ enum ToolState : int8_t {
   kStateRunning = 0,
   kStateWatchdog = 1,
   kStatePaused = 2,
-  kStateStopped = 3
+  kStateStopped = 3,
+  kStateStopping = 4
 };
 
 struct Pose {
+  int32_t source = 0;  // the client's id, echoed back
   int32_t tool = 0;
   int64_t seq = -1;
   int64_t utime = 0;  // the client's stamp, echoed back
   double position[3] = {0, 0, 0};
   double orientation[4] = {1, 0, 0, 0};
   int64_t recv_ns = 0;  // server CLOCK_MONOTONIC time of arrival (latency telemetry)
+  bool place = false;   // the jump gate found no recent pose: place the tool, do not sweep it
+};
+
+// The jump test of one tool: a pose farther from the last one that passed than max_speed allows
+// over the time since then (at least one period) is refused. A first pose, and one after a
+// silence longer than the watchdog, pass from anywhere with *place set: there is no recent
+// reading to compare with, and the path in between is unknown. The real-time loops run it on the
+// I/O thread before the mailbox, so a refused pose never replaces a good one there.
+class JumpGate {
+ public:
+  void configure(double max_speed, int64_t period_ns, int64_t watchdog_ns) {
+    max_speed_ = max_speed;
+    period_ns_ = period_ns;
+    watchdog_ns_ = watchdog_ns;
+  }
+  // -1 when the pose passes (it becomes the reference), else kRefuseTooFast.
+  int offer(const double position[3], int64_t now_ns, bool* place);
+
+ private:
+  double max_speed_ = 0;
+  int64_t period_ns_ = 1000000, watchdog_ns_ = 50000000;
+  bool ever_ = false;
+  int64_t passed_ns_ = 0;
+  double position_[3] = {0, 0, 0};
 };
 
 // The checks that need no state: finite numbers, unit quaternion, a tool of the scene.
 // Returns -1 when the pose passes, else the Refusal.
 int check_pose(const Pose& pose, int tool_count, double quaternion_tolerance);
 
-// Clamps a vector's magnitude, then bounds its change from the last output (max_step <= 0: no
-// bound), so a fracture cannot make the rendered force jump.
+// Clamps a vector's magnitude, then bounds its rises and reversals (max_step <= 0: no bound), so
+// a fracture cannot make the rendered force jump. A fall is not bounded: the output may move
+// freely toward zero along the last output (to any point of the segment from it to zero), and
+// only the part of the change beyond the nearest point of that segment is bounded to max_step a
+// tick. So the force drops to what the physics says at once (0 the tick contact is lost), while
+// a rise, a turn or a reversal past zero moves at the bounded rate.
 class Limiter {
  public:
   void configure(double max_magnitude, double max_step) {
@@ -58,13 +89,33 @@ class Limiter {
   }
   void apply(const double in[3], double out[3], bool* clamped, bool* limited);
   void zero() { last_[0] = last_[1] = last_[2] = 0; }
+  void set_last(const double v[3]) { last_[0] = v[0], last_[1] = v[1], last_[2] = v[2]; }
+  const double* last() const { return last_; }
 
  private:
   double max_magnitude_ = 0, max_step_ = 0;
   double last_[3] = {0, 0, 0};
 };
 
+// The passivity observer of one device port (Hannaford & Ryu 2002, eq. 9 and 12): the energy
+// the operator has put into the simulation, E(n) = E(n-1) - f(n).v(n) dt with f the force on the
+// device and v the device's velocity; E < 0 means the simulation gave out energy it never
+// received (it was active). With the controller on, when E would go negative a damping
+// alpha = -E / (dt |v|^2) is added to the force (f - alpha v), which brings E back to zero.
+class PassivityPort {
+ public:
+  // Returns true if the controller acted. f is changed in place; max_force clamps the result.
+  bool apply(double f[3], const double v[3], double dt, bool control, double max_force,
+             bool* clamped);
+  double energy() const { return energy_; }
+  void reset() { energy_ = 0; }
+
+ private:
+  double energy_ = 0;
+};
+
 struct ToolOut {
+  int32_t pose_source = -1;
   int64_t pose_seq = -1;  // the pose this force answers
   int64_t pose_utime = 0;
   int64_t pose_recv_ns = 0;
@@ -98,10 +149,17 @@ class Core {
 
   // Offers a pose that passed check_pose; returns -1 when it is accepted (the next tick moves the
   // tool there), kRefuseTooFast when it jumps too far for the time since the last accepted one.
-  int offer_pose(const Pose& pose, int64_t now_ns);
+  // gated: the caller ran the tool's jump gate already (the I/O thread); the pose is taken.
+  int offer_pose(const Pose& pose, int64_t now_ns, bool gated = false);
 
-  void set_paused(bool paused) { paused_ = paused; }
+  // Paused: no steps; the force ramps to zero over ramp_ticks() (then zero) in state PAUSED.
+  void set_paused(bool paused);
   bool paused() const { return paused_; }
+  // Shutting down: no steps; the force ramps to zero over ramp_ticks() in state STOPPING.
+  void begin_stop();
+  int64_t ramp_ticks() const { return ramp_ticks_; }
+  bool coupled() const { return coupling_k_ > 0; }
+  double passivity_energy(int tool) const { return tools_[size_t(tool)].port.energy(); }
 
   // Replaces the world by a freshly built one of the same scene (reset) and returns the old one,
   // for the caller to destroy off the loop. Tools are moved to their last accepted poses.
@@ -139,6 +197,7 @@ class Core {
     int64_t unstable = 0;        // ticks whose step the library rolled back
     int64_t watchdog_trips = 0;  // ok -> tripped transitions
     int64_t splits_total = 0;
+    int64_t passivity_corrections = 0;  // ticks the passivity controller added damping
   };
   const Counters& counters() const { return counters_; }
 
@@ -146,19 +205,38 @@ class Core {
   struct Tool {
     int32_t id = -1;  // the world's tool id
     sb_tool_def def;
-    sb_pose pose;  // last accepted pose (the scene's initial one before any)
+    sb_pose pose;        // last accepted (device) pose (the scene's initial one before any)
+    sb_pose world_pose;  // where the world's tool is: pose, or the coupled tool's
     bool ever_accepted = false;
     int64_t accepted_ns = 0;  // time of the last accepted pose, or of init
+    JumpGate gate;            // the jump test when the caller did not run one
     Limiter force, torque;
     ToolOut out;
+    // virtual coupling: the simulated tool's position and velocity, the body's force on it
+    double tool_v[3] = {0, 0, 0};
+    double device_v[3] = {0, 0, 0};  // over the last tick
+    double body_force[3] = {0, 0, 0};
+    // passivity: device position at the last tick, for its velocity
+    double device_prev[3] = {0, 0, 0};
+    bool have_prev = false;
+    PassivityPort port;
+    // ramp down (pause, stop): ticks into it (-1: none) and the outputs it started from
+    int64_t ramp_tick = -1;
+    double ramp_force[3] = {0, 0, 0}, ramp_torque[3] = {0, 0, 0};
   };
+  void couple(Tool& t);
+  void ramp(Tool& t, int8_t state);
   sb_world* world_ = nullptr;
   std::vector<Tool> tools_;
   std::vector<double> scratch_;  // 3 x capacity: positions as the library gives them
   int64_t period_ns_ = 1000000;
   int64_t watchdog_ns_ = 50000000;
   double max_speed_ = 0;
-  bool paused_ = false;
+  double max_force_ = 10;
+  double coupling_k_ = 0, coupling_b_ = 0, coupling_m_ = 0.01;
+  bool passivity_control_ = false;
+  int64_t ramp_ticks_ = 0;
+  bool paused_ = false, stopping_ = false;
   int64_t ticks_ = 0;
   int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0;
   int32_t topology_version_ = 0;

@@ -107,6 +107,7 @@ void LcmLink::drop() {
 
 void LcmLink::retry_later(int64_t now_ns) {
   ++failed_attempts_;
+  last_failed_ns_ = now_ns;
   next_attempt_ns_ = now_ns + backoff_ns_;
   backoff_ns_ = std::min(retry_max_ns_, backoff_ns_ * 2);
 }
@@ -138,7 +139,11 @@ bool LcmLink::ensure(int64_t now_ns) {
     return true;
   }
   tune_socket();
-  if (ever_up_) ++reconnects_;
+  if (ever_up_) {
+    ++reconnects_;
+    if (last_failed_ns_ >= 0)
+      reconnect_gap_ns_ = std::max(reconnect_gap_ns_, now_ns - last_failed_ns_);
+  }
   ever_up_ = true;
   backoff_ns_ = retry_min_ns_;
   return true;

@@ -40,6 +40,10 @@ class LcmLink {
   bool publish(const char* channel, const void* data, unsigned int size);
 
   int64_t reconnects() const { return reconnects_; }  // re-creations after a loss
+  // The longest time from the last failed attempt to the reconnection that followed: an upper
+  // bound of how long after the hub's return the link came up again (the hub was still down
+  // at that attempt).
+  int64_t reconnect_gap_ns() const { return reconnect_gap_ns_; }
   int64_t failed_attempts() const { return failed_attempts_; }
   const std::string& error() const { return error_; }
   const std::string& url() const { return url_; }
@@ -69,6 +73,7 @@ class LcmLink {
   int64_t next_attempt_ns_ = 0;
   bool ever_up_ = false;
   int64_t reconnects_ = 0, failed_attempts_ = 0;
+  int64_t last_failed_ns_ = -1, reconnect_gap_ns_ = 0;
   std::string error_;
 };
 

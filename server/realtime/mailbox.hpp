@@ -33,6 +33,8 @@ class Latest {
     front_ = state_.exchange(front_, std::memory_order_acq_rel) & kIndex;
     return true;
   }
+  // Reader side: whether take() would find a newer value (it does not take it).
+  bool fresh() const { return (state_.load(std::memory_order_acquire) & kFresh) != 0; }
   const T& front() const { return buf_[front_]; }
   T& front() { return buf_[front_]; }
 

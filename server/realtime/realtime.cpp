@@ -84,9 +84,34 @@ struct StatusSnap {
   int8_t state = kStateRunning;
   float jitter[3] = {}, work[3] = {};  // p50, p99, max (us)
   int64_t missed = 0, applied = 0, too_fast = 0, watchdog_trips = 0, splits_total = 0;
+  int64_t passivity_corrections = 0;
   int32_t nodes = 0, unstable = 0, tools = 0;
   bool watchdog[kMaxTools] = {};
+  double passivity_energy[kMaxTools] = {};
 };
+
+// The newest pose refused for a tool since its last published force (I/O thread only).
+struct PendingRefusal {
+  int8_t reason = 0;  // tool_force_t.REFUSAL_*, 0: none
+  int32_t source = -1;
+  int64_t seq = -1;
+};
+
+// Refusal (core.hpp) to tool_force_t.REFUSAL_*; 0 for reasons that are not about a pose.
+int8_t force_refusal_code(int refusal) {
+  switch (refusal) {
+    case kRefuseNotFinite:
+      return SOFTBREAK_TOOL_FORCE_T_REFUSAL_NOT_FINITE;
+    case kRefuseNotUnit:
+      return SOFTBREAK_TOOL_FORCE_T_REFUSAL_NOT_UNIT;
+    case kRefuseTooFast:
+      return SOFTBREAK_TOOL_FORCE_T_REFUSAL_TOO_FAST;
+    case kRefuseUnknownTool:
+      return SOFTBREAK_TOOL_FORCE_T_REFUSAL_UNKNOWN_TOOL;
+    default:
+      return SOFTBREAK_TOOL_FORCE_T_REFUSAL_NONE;
+  }
+}
 
 // A message ready to publish: the viewer thread encodes, the I/O thread only sends.
 struct Encoded {
@@ -144,7 +169,8 @@ struct Server::Impl {
   int32_t published_version = -1;  // topology version last handed to the viewer
   FractureSpan carry;              // splits of a topology snapshot the viewer never took
   sb_world* retire_later = nullptr;
-  int64_t phase_shift_ns = 0;  // total phase moved by the phase lock (telemetry)
+  int64_t phase_shift_ns = 0;               // total phase moved by the phase lock (telemetry)
+  int64_t pose_steps = 0, clock_steps = 0;  // device clock: steps a pose started, the clock
 
   // --- hand-over between the threads ---
   Latest<Pose> pose_box[kMaxTools];
@@ -158,6 +184,7 @@ struct Server::Impl {
   Latest<TopologySnap> topology;
   Latest<StatusSnap> status;
   int wake_fd = -1;  // eventfd: the loop (or request_stop) wakes the I/O thread
+  int pose_fd = -1;  // eventfd: the I/O thread wakes the device-clocked loop on a pose
   std::atomic<bool> stop{false};
   std::atomic<bool> loop_done{false};
   std::atomic<bool> io_done{false};
@@ -186,6 +213,8 @@ struct Server::Impl {
 
   // --- I/O-thread state ---
   std::unique_ptr<LcmLink> link;
+  JumpGate gate[kMaxTools];           // the jump test, before the mailbox (real-time modes)
+  PendingRefusal pending[kMaxTools];  // flagged on the tool's next force
   int64_t last_seq[kMaxTools];
   Histogram pose_to_publish;  // arrival of a pose -> its first force published
   int64_t forces_published = 0, dropped_offline = 0;
@@ -226,22 +255,45 @@ struct Server::Impl {
     }
     poses_received.fetch_add(1, std::memory_order_relaxed);
     Pose p;
+    p.source = m.source;
     p.tool = m.tool;
     p.seq = m.seq;
     p.utime = m.utime;
     std::memcpy(p.position, m.position, sizeof p.position);
     std::memcpy(p.orientation, m.orientation, sizeof p.orientation);
     p.recv_ns = mono_ns();
-    const int bad = check_pose(p, core.tool_count(), cfg.quaternion_tolerance);
-    if (bad >= 0) refuse(bad);
+    int bad = check_pose(p, core.tool_count(), cfg.quaternion_tolerance);
+    if (bad >= 0) refuse_pose(p, bad);
     if (cfg.deterministic) {
       step_on_pose(p, bad < 0);
       return;
     }
     if (bad >= 0) return;
+    // The jump test runs here, before the mailbox: a pose it refuses must not replace the
+    // device's good pose of this tick (latest wins there).
+    if (gate[p.tool].offer(p.position, p.recv_ns, &p.place) >= 0) {
+      refuse_pose(p, kRefuseTooFast);
+      return;
+    }
     Latest<Pose>& box = pose_box[p.tool];
     box.back() = p;
     if (box.publish()) superseded.fetch_add(1, std::memory_order_relaxed);
+    if (cfg.device_clock) {
+      const uint64_t one = 1;
+      ssize_t r = write(pose_fd, &one, sizeof one);  // non-blocking eventfd: never waits
+      (void)r;
+    }
+  }
+
+  // Counts a refused pose and flags it on the next force of its tool (of every tool when the
+  // tool index is not in the scene), with its source and seq.
+  void refuse_pose(const Pose& p, int reason) {
+    refuse(reason);
+    const PendingRefusal r{force_refusal_code(reason), p.source, p.seq};
+    if (p.tool >= 0 && p.tool < core.tool_count())
+      pending[p.tool] = r;
+    else
+      for (int i = 0; i < core.tool_count(); ++i) pending[i] = r;
   }
 
   void handle_command(const lcm_recv_buf_t* rbuf) {
@@ -366,13 +418,17 @@ struct Server::Impl {
     s.missed = missed;
     const Core::Counters& c = core.counters();
     s.applied = c.applied;
-    s.too_fast = c.too_fast;
+    s.too_fast = c.too_fast;  // the deterministic loop's; the I/O side counts the others
     s.watchdog_trips = c.watchdog_trips;
+    s.passivity_corrections = c.passivity_corrections;
     s.splits_total = c.splits_total;
     s.unstable = int32_t(c.unstable);
     s.nodes = core.node_count();
     s.tools = core.tool_count();
-    for (int i = 0; i < s.tools; ++i) s.watchdog[i] = core.watchdog(i);
+    for (int i = 0; i < s.tools; ++i) {
+      s.watchdog[i] = core.watchdog(i);
+      s.passivity_energy[i] = core.passivity_energy(i);
+    }
     status.publish();
   }
 
@@ -454,7 +510,11 @@ struct Server::Impl {
       m.utime = b.utime;
       m.tick = b.tick;
       m.tool = i;
+      m.pose_source = o.pose_source;
       m.pose_seq = o.pose_seq;
+      m.refusal = pending[i].reason;
+      m.refused_source = pending[i].source;
+      m.refused_seq = pending[i].seq;
       m.pose_utime = o.pose_utime;
       std::memcpy(m.force, o.force, sizeof m.force);
       std::memcpy(m.torque, o.torque, sizeof m.torque);
@@ -463,8 +523,10 @@ struct Server::Impl {
       m.limited = o.limited;
       m.state = o.state;
       if (send(kChannelForce, &m, softbreak_tool_force_t_encoded_size,
-               softbreak_tool_force_t_encode, enc_small))
+               softbreak_tool_force_t_encode, enc_small)) {
         ++forces_published;
+        pending[i] = PendingRefusal();  // flagged once
+      }
       if (o.pose_seq >= 0 && o.pose_seq != last_seq[i]) {
         last_seq[i] = o.pose_seq;
         pose_to_publish.add(mono_ns() - o.pose_recv_ns);
@@ -549,8 +611,9 @@ struct Server::Impl {
     m.tick = s.tick;
     m.rate_hz = cfg.rate_hz;
     m.measured_rate_hz = s.measured_rate;
-    m.mode = cfg.deterministic ? SOFTBREAK_SERVER_STATUS_T_MODE_DETERMINISTIC
-                               : SOFTBREAK_SERVER_STATUS_T_MODE_REALTIME;
+    m.mode = cfg.deterministic  ? SOFTBREAK_SERVER_STATUS_T_MODE_DETERMINISTIC
+             : cfg.device_clock ? SOFTBREAK_SERVER_STATUS_T_MODE_DEVICE_CLOCK
+                                : SOFTBREAK_SERVER_STATUS_T_MODE_REALTIME;
     m.state = s.state;
     m.jitter_us_p50 = s.jitter[0];
     m.jitter_us_p99 = s.jitter[1];
@@ -567,7 +630,8 @@ struct Server::Impl {
     int64_t counts[kRefusalCount];
     for (int r = 0; r < kRefusalCount; ++r) {
       names[r] = refusal_name(r);
-      counts[r] = r == kRefuseTooFast ? s.too_fast : refusals[r].load(std::memory_order_relaxed);
+      counts[r] =
+          refusals[r].load(std::memory_order_relaxed) + (r == kRefuseTooFast ? s.too_fast : 0);
     }
     m.num_refusals = kRefusalCount;
     m.refusal_reason = const_cast<char**>(names);
@@ -578,8 +642,11 @@ struct Server::Impl {
     m.unstable_steps = s.unstable;
     m.num_tools = s.tools;
     int8_t wd[kMaxTools];
-    for (int i = 0; i < s.tools; ++i) wd[i] = s.watchdog[i];
+    double energy[kMaxTools];
+    for (int i = 0; i < s.tools; ++i) wd[i] = s.watchdog[i], energy[i] = s.passivity_energy[i];
     m.watchdog = wd;
+    m.passivity_energy = energy;
+    m.passivity_corrections = s.passivity_corrections;
     m.watchdog_trips = s.watchdog_trips;
     m.reconnects = link->reconnects();
     m.connected = link->up();
@@ -596,7 +663,31 @@ struct Server::Impl {
     (void)r;
   }
 
-  // Fixed-rate loop: absolute deadlines, latest poses, one step per tick.
+  // Device clock: waits for a pose (the I/O thread's eventfd) until `until`; true if one came.
+  bool wait_pose(int64_t until) {
+    while (true) {
+      const int64_t now = mono_ns();
+      if (now >= until || stop.load(std::memory_order_relaxed)) return false;
+      const timespec ts = to_timespec(until - now);
+      pollfd p = {pose_fd, POLLIN, 0};
+      const int r = ppoll(&p, 1, &ts, nullptr);
+      if (r > 0) {
+        uint64_t n;
+        ssize_t got = read(pose_fd, &n, sizeof n);
+        (void)got;
+        for (int i = 0; i < core.tool_count(); ++i)
+          if (pose_box[i].fresh()) return true;
+        // A pose the last step took already: wait on.
+      } else if (r < 0 && errno != EINTR) {
+        return false;  // ppoll failed: the clock steps
+      }
+    }
+  }
+
+  // The tick loop. Fixed clock: absolute deadlines, latest poses, one step per tick. Device
+  // clock: a step starts as soon as a pose arrives (no sooner than a quarter period after the
+  // previous one, so a burst is one step); when none comes for device_timeout the clock steps,
+  // so the watchdog still trips when the device stops.
   void tick_loop() {
     std::string why;
     if (cfg.realtime_priority) {
@@ -609,14 +700,34 @@ struct Server::Impl {
                      why.c_str());
     }
     prefault_stack();
+    const int64_t device_wait = int64_t(cfg.device_timeout * 1e9);
     int64_t release = mono_ns() + period_ns;
     last_status_ns = release;
-    while (!stop.load(std::memory_order_relaxed)) {
-      const timespec ts = to_timespec(release);
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    int64_t ramp_left = -1;  // ticks of the shutdown ramp still to run (-1: not stopping)
+    while (true) {
+      if (ramp_left < 0 && stop.load(std::memory_order_relaxed)) {
+        core.begin_stop();  // forces ramp to zero over ramp_down, then the STOPPED message
+        ramp_left = core.ramp_ticks();
       }
-      const int64_t wake = mono_ns();
-      jitter.add(wake - release);
+      if (ramp_left == 0) break;
+      int64_t wake;
+      if (cfg.device_clock && ramp_left < 0) {
+        // release: the earliest start of this step; the pose's arrival starts it.
+        const timespec early = to_timespec(release);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &early, nullptr) == EINTR) {
+        }
+        const bool by_pose = wait_pose(release - period_ns / 4 + device_wait);
+        wake = mono_ns();
+        ++(by_pose ? pose_steps : clock_steps);
+      } else {
+        const timespec ts = to_timespec(release);
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+        }
+        wake = mono_ns();
+        jitter.add(wake - release);
+      }
+      if (ramp_left > 0) --ramp_left;
+      const int64_t now = cfg.device_clock ? wake : release;
       // Inputs: commands, a world rebuilt by RESET, the newest pose of each tool.
       for (int8_t c; commands.pop(c);) core.set_paused(c == SOFTBREAK_COMMAND_T_PAUSE);
       if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world(w));
@@ -625,12 +736,14 @@ struct Server::Impl {
       for (int i = 0; i < core.tool_count(); ++i) {
         if (!pose_box[i].take()) continue;
         const Pose& p = pose_box[i].front();
-        core.offer_pose(p, release);
+        core.offer_pose(p, now, true);  // the I/O thread ran the jump gate
         latest_arrival = std::max(latest_arrival, p.recv_ns);
-        pose_age.add(release - p.recv_ns);
+        pose_age.add(now - p.recv_ns);
+        // Device clock: the wait from a pose's arrival to the start of its step.
+        if (cfg.device_clock) jitter.add(wake - p.recv_ns);
       }
       const int64_t t_in = mono_ns();
-      core.tick(release);
+      core.tick(now);
       const int64_t t_step = mono_ns();
       produce_forces();
       const int64_t tick = core.ticks() - 1;
@@ -647,6 +760,13 @@ struct Server::Impl {
       work.add(end - wake);
       step.add(t_step - t_in);
       mailbox.add((t_in - wake) + (end - t_step));
+      if (cfg.device_clock && ramp_left < 0) {
+        // The next step may start a quarter period after this one began; a tick whose work
+        // took longer than a period missed the device's next sample.
+        release = wake + period_ns / 4;
+        if (end - wake > period_ns) ++missed;
+        continue;
+      }
       const int64_t used = release;
       release += period_ns;
       if (end > release) {  // this tick ran past the next release: a missed deadline
@@ -657,7 +777,8 @@ struct Server::Impl {
           missed += skip;
         }
       }
-      if (cfg.phase_lock && latest_arrival != INT64_MIN) lock_phase(used, latest_arrival, release);
+      if (cfg.phase_lock && !cfg.device_clock && latest_arrival != INT64_MIN)
+        lock_phase(used, latest_arrival, release);
     }
     core.stop_outputs();
     const ForceBatch last = force_batch(core.ticks());
@@ -774,7 +895,8 @@ struct Server::Impl {
   // Deterministic loop: one thread; each received pose advances exactly one step.
   void step_on_pose(const Pose& p, bool valid) {
     const int64_t now = core.ticks() * period_ns;  // virtual time: the same on every replay
-    if (valid) core.offer_pose(p, now);
+    if (valid && core.offer_pose(p, now) >= 0)
+      pending[p.tool] = {SOFTBREAK_TOOL_FORCE_T_REFUSAL_TOO_FAST, p.source, p.seq};
     core.tick(now);
     produce_forces();
     if ((core.ticks() - 1) % display_every == 0) produce_display();
@@ -812,6 +934,7 @@ Server::~Server() {
   join();
   if (impl_->wake_fd >= 0) close(impl_->wake_fd);
   if (impl_->view_fd >= 0) close(impl_->view_fd);
+  if (impl_->pose_fd >= 0) close(impl_->pose_fd);
   if (sb_world* w = impl_->fresh_world.exchange(nullptr)) sb_world_destroy(w);
   for (sb_world* w = nullptr; impl_->retired.pop(w);) sb_world_destroy(w);
 }
@@ -859,9 +982,12 @@ bool Server::init(const Scene& scene, const Config& cfg, const std::string& url,
     m.size_rows[size_t(i)] = s;
     m.last_seq[i] = -1;
   }
+  for (int i = 0; i < nt; ++i)
+    m.gate[i].configure(cfg.max_tool_speed, m.period_ns, int64_t(std::llround(cfg.watchdog * 1e9)));
   m.wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   m.view_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  if (m.wake_fd < 0 || m.view_fd < 0) {
+  m.pose_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (m.wake_fd < 0 || m.view_fd < 0 || m.pose_fd < 0) {
     error = std::string("eventfd: ") + std::strerror(errno);
     return false;
   }
@@ -965,7 +1091,7 @@ std::string Server::summary_json() const {
   for (int r = 0; r < kRefusalCount; ++r)
     at += std::snprintf(refused + at, sizeof refused - size_t(at), "%s\"%s\":%lld", r ? "," : "",
                         refusal_name(r),
-                        (long long)(r == kRefuseTooFast ? c.too_fast : m.refusals[r].load()));
+                        (long long)(m.refusals[r].load() + (r == kRefuseTooFast ? c.too_fast : 0)));
   auto q = [](const Histogram& h) {
     char b[128];
     std::snprintf(b, sizeof b, "{\"p50\":%.1f,\"p99\":%.1f,\"max\":%.1f}", h.quantile_us(0.5),
@@ -975,11 +1101,15 @@ std::string Server::summary_json() const {
   char head[1024];
   std::snprintf(
       head, sizeof head,
-      "{\"scene\":\"%s\",\"mode\":\"%s\",\"status\":\"ok\",\"url\":\"%s\",\"rate_hz\":%g,"
-      "\"seconds\":%.3f,\"ticks\":%lld,\"missed_deadlines\":%lld,\"missed_fraction\":%.6f,",
-      m.scene.name.c_str(), m.cfg.deterministic ? "deterministic" : "realtime", m.url.c_str(),
-      m.cfg.rate_hz, seconds, (long long)ticks, (long long)m.missed,
-      ticks > 0 ? double(m.missed) / double(ticks) : 0.0);
+      "{\"scene\":\"%s\",\"mode\":\"%s\",\"clock\":\"%s\",\"status\":\"ok\",\"url\":\"%s\","
+      "\"rate_hz\":%g,\"seconds\":%.3f,\"ticks\":%lld,\"missed_deadlines\":%lld,"
+      "\"missed_fraction\":%.6f,\"pose_steps\":%lld,\"clock_steps\":%lld,"
+      "\"passivity_energy\":%.9g,\"passivity_corrections\":%lld,",
+      m.scene.name.c_str(), m.cfg.deterministic ? "deterministic" : "realtime",
+      m.cfg.device_clock ? "device" : "fixed", m.url.c_str(), m.cfg.rate_hz, seconds,
+      (long long)ticks, (long long)m.missed, ticks > 0 ? double(m.missed) / double(ticks) : 0.0,
+      (long long)m.pose_steps, (long long)m.clock_steps, m.core.passivity_energy(0),
+      (long long)c.passivity_corrections);
   char tail[1536];
   std::snprintf(
       tail, sizeof tail,
@@ -987,7 +1117,8 @@ std::string Server::summary_json() const {
       "\"commands\":%lld,\"refused\":{%s},\"forces_published\":%lld,\"dropped_offline\":%lld,"
       "\"forces_dropped\":%lld,\"viewer_dropped\":%lld,\"splits\":%lld,\"fragments\":%d,\"nodes\":%"
       "d,"
-      "\"unstable_steps\":%lld,\"watchdog_trips\":%lld,\"reconnects\":%lld,"
+      "\"unstable_steps\":%lld,\"watchdog_trips\":%lld,\"reconnects\":%lld,\"reconnect_gap_ms\":%."
+      "3f,"
       "\"phase_shift_us\":%.1f,\"realtime_priority\":%s,\"memory_locked\":%s,"
       "\"dump_frames\":%lld,\"dump_skipped\":%lld}",
       (long long)m.poses_received.load(), (long long)c.applied, (long long)m.superseded.load(),
@@ -995,9 +1126,9 @@ std::string Server::summary_json() const {
       (long long)m.dropped_offline, (long long)m.forces_dropped.load(),
       (long long)m.view_dropped.load(), (long long)c.splits_total, fragments, m.core.node_count(),
       (long long)c.unstable, (long long)c.watchdog_trips, (long long)m.link->reconnects(),
-      double(m.phase_shift_ns) * 1e-3, m.rt_priority.load() ? "true" : "false",
-      m.memory_locked.load() ? "true" : "false", (long long)m.dumps_written.load(),
-      (long long)m.dumps_skipped.load());
+      double(m.link->reconnect_gap_ns()) * 1e-6, double(m.phase_shift_ns) * 1e-3,
+      m.rt_priority.load() ? "true" : "false", m.memory_locked.load() ? "true" : "false",
+      (long long)m.dumps_written.load(), (long long)m.dumps_skipped.load());
   return std::string(head) + "\"jitter_us\":" + q(m.jitter) + ",\"tick_us\":" + q(m.work) +
          ",\"step_us\":" + q(m.step) + ",\"mailbox_us\":" + q(m.mailbox) +
          ",\"pose_age_us\":" + q(m.pose_age) + ",\"pose_to_publish_us\":" + q(m.pose_to_publish) +
@@ -1008,7 +1139,13 @@ int run_realtime(const Scene& scene, const Options& options) {
   Config cfg;
   cfg.rate_hz = options.rate_hz;
   cfg.deterministic = options.deterministic;
+  cfg.device_clock = options.device_clock;
   std::string error;
+  if (cfg.deterministic && cfg.device_clock) {
+    std::fprintf(stderr,
+                 "softbreak-server: --deterministic has no clock; it cannot take --clock device\n");
+    return 2;
+  }
   if (!load_config(options.scene_path, cfg, error)) {
     std::fprintf(stderr, "softbreak-server: %s\n", error.c_str());
     return 2;
@@ -1038,8 +1175,10 @@ int run_realtime(const Scene& scene, const Options& options) {
                "softbreak-server: scene %s, %zu tool(s), %s at %g Hz (world dt %g s, the scene's "
                "%g s replaced; %d substep(s)), LCM %s\n",
                scene.name.c_str(), scene.tools.size(),
-               cfg.deterministic ? "one step per pose" : "fixed rate", cfg.rate_hz,
-               1.0 / cfg.rate_hz, scene.world.dt, scene.world.substeps, url.c_str());
+               cfg.deterministic  ? "one step per pose"
+               : cfg.device_clock ? "device-clocked steps (clock fallback)"
+                                  : "fixed rate",
+               cfg.rate_hz, 1.0 / cfg.rate_hz, scene.world.dt, scene.world.substeps, url.c_str());
   while (!server.finished()) {
     const timespec wait = {0, 100000000};
     const int sig = sigtimedwait(&set, nullptr, &wait);

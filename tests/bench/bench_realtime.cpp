@@ -8,11 +8,13 @@
 //   tcpq        softbreak-hub and softbreak-server as processes, the client over two tcpq
 //               connections (one publishes, one subscribes), all on loopback
 //   tcpq-nolock the same with the server's phase lock off (poses wait up to a whole tick)
+//   tcpq-device the same with --clock device: each pose's arrival starts its step at once
 //   memq        the server inside this process over memq:// (no sockets: the floor)
 // Priorities: the server tries SCHED_FIFO 80/79 (its default); with --priority the hub gets 70
 // and the client threads 60, as a deployment on a dedicated machine would have them.
 //
-//   bench_realtime --seconds 60 --csv bench_realtime.csv [--runs tcpq,memq] [--no-priority]
+//   bench_realtime --seconds 60 --csv bench_realtime.csv [--runs tcpq,tcpq-device,memq]
+//                  [--no-priority]
 //
 // Prints one table row per run and writes them as CSV (one line per run); --samples PREFIX also
 // writes every round trip (PREFIX_<run>.csv).
@@ -187,7 +189,7 @@ struct Result {
   std::vector<double> rtt;
 };
 
-bool run_tcpq(const Args& a, bool phase_lock, Result& r) {
+bool run_tcpq(const Args& a, bool phase_lock, bool device_clock, Result& r) {
   int hub_out = -1, srv_out = -1;
   std::vector<std::string> hub_argv = {SB_HUB_BIN, "--port", "0", "--quiet"};
   if (a.priority) hub_argv.insert(hub_argv.end(), {"--priority", "70"});
@@ -197,9 +199,9 @@ bool run_tcpq(const Args& a, bool phase_lock, Result& r) {
   if (colon == std::string::npos) return false;
   const std::string url = "tcpq://127.0.0.1:" + line.substr(colon + 1);
   const std::string scene = scene_file(a, phase_lock);
-  const pid_t srv =
-      spawn({SB_SERVER_BIN, "--scene", scene, "--lcm-url", url, "--rate", std::to_string(a.rate)},
-            &srv_out);
+  const pid_t srv = spawn({SB_SERVER_BIN, "--scene", scene, "--lcm-url", url, "--rate",
+                           std::to_string(a.rate), "--clock", device_clock ? "device" : "fixed"},
+                          &srv_out);
   usleep(500000);
   lcm_t* pub = lcm_create(url.c_str());
   lcm_t* sub = lcm_create(url.c_str());
@@ -302,7 +304,7 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: bench_realtime [--seconds S] [--rate HZ] [--csv FILE] [--samples PREFIX]\n"
-          "         [--runs tcpq,tcpq-nolock,memq] [--scene FILE] [--no-priority]\n");
+          "         [--runs tcpq,tcpq-nolock,tcpq-device,memq] [--scene FILE] [--no-priority]\n");
       return 2;
     }
   }
@@ -317,8 +319,9 @@ int main(int argc, char** argv) {
     r.run = run;
     std::fprintf(stderr, "bench_realtime: %s, %g s at %g Hz...\n", run.c_str(), a.seconds, a.rate);
     const bool ok = run == "memq"          ? run_memq(a, r)
-                    : run == "tcpq"        ? run_tcpq(a, true, r)
-                    : run == "tcpq-nolock" ? run_tcpq(a, false, r)
+                    : run == "tcpq"        ? run_tcpq(a, true, false, r)
+                    : run == "tcpq-nolock" ? run_tcpq(a, false, false, r)
+                    : run == "tcpq-device" ? run_tcpq(a, true, true, r)
                                            : false;
     if (!ok) {
       std::fprintf(stderr, "bench_realtime: run %s failed\n", run.c_str());

@@ -4,6 +4,15 @@ target_link_libraries(test_scenes PRIVATE softbreak_scene nlohmann_json::nlohman
 target_compile_definitions(test_scenes PRIVATE SB_SERVER_BIN="$<TARGET_FILE:softbreak-server>")
 add_dependencies(test_scenes softbreak-server)
 
+# Every field of every LCM type, encoded in C, decoded in C and in Python (the generated classes
+# need only python3's struct module).
+find_program(SB_PYTHON3 python3 REQUIRED)
+sb_add_test(test_lcm_types test_lcm_types.cpp)
+target_link_libraries(test_lcm_types PRIVATE softbreak_lcmtypes nlohmann_json::nlohmann_json)
+target_compile_definitions(test_lcm_types PRIVATE SB_PYTHON3="${SB_PYTHON3}"
+                           SB_LCM_PYTHON="${PROJECT_BINARY_DIR}/lcmtypes/python")
+add_dependencies(test_lcm_types softbreak_lcmtypes_python)
+
 # The real-time server: its parts, in-process over memq://, the tcpq hub, the server
 # and hub as processes over tcpq on loopback, replay determinism, and the Python client.
 # Each test starts and stops what it needs (free ports, by PID) and is bounded in time.

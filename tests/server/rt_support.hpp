@@ -246,8 +246,9 @@ inline std::string paper_scene(const nlohmann::json& server = nlohmann::json::ob
 // ------------------------------------------------------------------------------ LCM client
 
 struct Force {
-  int64_t tick, pose_seq, pose_utime, recv_ns;
-  int32_t tool, contacts;
+  int64_t tick, pose_seq, pose_utime, recv_ns, refused_seq;
+  int32_t tool, contacts, pose_source, refused_source;
+  int8_t refusal;
   double force[3], torque[3];
   bool clamped, limited;
   int8_t state;
@@ -262,6 +263,8 @@ struct Status {
   double measured_rate = 0;
   int8_t mode = 0, state = 0;
   bool connected = false, watchdog0 = false;
+  double passivity_energy0 = 0;
+  int64_t passivity_corrections = 0;
   nlohmann::json refusals = nlohmann::json::object();
   int32_t fragments = 0, nodes = 0;
 };
@@ -315,9 +318,11 @@ class Client {
     const uint64_t one = 1;
     if (write(wake_, &one, 8) < 0) std::perror("eventfd");
   }
-  void pose(int64_t seq, const double pos[3], const double q[4] = nullptr, int32_t tool = 0) {
+  void pose(int64_t seq, const double pos[3], const double q[4] = nullptr, int32_t tool = 0,
+            int32_t source = 0) {
     softbreak_tool_pose_t p;
     p.utime = sbs::rt::wall_us();
+    p.source = source;
     p.seq = seq;
     p.tool = tool;
     for (int i = 0; i < 3; ++i) p.position[i] = pos[i];
@@ -421,6 +426,10 @@ class Client {
     f.tick = m.tick;
     f.pose_seq = m.pose_seq;
     f.pose_utime = m.pose_utime;
+    f.pose_source = m.pose_source;
+    f.refusal = m.refusal;
+    f.refused_source = m.refused_source;
+    f.refused_seq = m.refused_seq;
     f.recv_ns = sbs::rt::mono_ns();
     f.tool = m.tool;
     f.contacts = m.contacts;
@@ -451,6 +460,8 @@ class Client {
     s.state = m.state;
     s.connected = m.connected;
     s.watchdog0 = m.num_tools > 0 && m.watchdog[0];
+    s.passivity_energy0 = m.num_tools > 0 ? m.passivity_energy[0] : 0;
+    s.passivity_corrections = m.passivity_corrections;
     for (int i = 0; i < m.num_refusals; ++i) s.refusals[m.refusal_reason[i]] = m.refusals[i];
     s.fragments = m.fragments;
     s.nodes = m.num_nodes;

@@ -3,6 +3,8 @@
 // when the block breaks (both loop modes); bad poses, malformed and foreign messages refused and
 // counted; the watchdog; force clamp and bounded change through a fracture; pause, resume and
 // reset; a flood of poses from several threads.
+#include <algorithm>
+
 #include "rt_support.hpp"
 #include "realtime/realtime.hpp"
 
@@ -170,7 +172,7 @@ static void test_memq_bad_poses_refused(void**) {
   c.pose(seq++, good, nullptr, 5);  // the scene has one tool
   rtt::sleep_s(0.02);
   c.pose(seq++, far);
-  rtt::sleep_s(0.02);  // the jump test runs in the tick: give it one before the next pose
+  rtt::sleep_s(0.02);
   send_good(50);
   assert_true(rtt::wait_for([&] { return c.last_force().pose_seq == seq - 1; }, 2));
   for (const Force& f : c.forces())
@@ -182,6 +184,79 @@ static void test_memq_bad_poses_refused(void**) {
   assert_int_equal(r["unknown_tool"].get<int>(), 1);
   assert_int_equal(r["too_fast"].get<int>(), 1);
   assert_int_equal(j["poses_received"].get<int>(), seq);
+}
+
+// A far pose after every good one, 200 times (a second publisher, source 9, sending garbage):
+// the jump test refuses each far pose before the mailbox, so none displaces the device's good
+// pose (source 7): every good pose is applied or superseded by a good one, every far one is
+// counted, and the forces name the good source and flag the refused one.
+static void test_memq_far_poses_never_replace_good_ones(void**) {
+  Memq& mq = rtt::keep<Memq>();
+  Client& c = rtt::keep<Client>("memq://", mq.lcm);
+  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
+  sbs::rt::Config cfg = test_config();
+  cfg.watchdog = 1.0;
+  start(s, cfg, mq.lcm);
+  const int n = 200;
+  const double far[3] = {0.05, 0.05, 0.5};
+  for (int k = 0; k < n; ++k, rtt::sleep_s(1 / rtt::kRate)) {
+    const double good[3] = {0.05, 0.05, 0.08 - 1e-5 * k};
+    c.pose(k, good, nullptr, 0, 7);
+    c.pose(100000 + k, far, nullptr, 0, 9);
+  }
+  assert_true(rtt::wait_for([&] { return c.last_force().pose_seq == n - 1; }, 2));
+  rtt::sleep_s(0.01);
+  int flagged = 0;
+  for (const Force& f : c.forces()) {
+    assert_true(f.pose_seq < n);  // never a far pose
+    if (f.pose_seq >= 0) assert_int_equal(f.pose_source, 7);
+    if (f.refusal == SOFTBREAK_TOOL_FORCE_T_REFUSAL_NONE) continue;
+    assert_int_equal(f.refusal, SOFTBREAK_TOOL_FORCE_T_REFUSAL_TOO_FAST);
+    assert_int_equal(f.refused_source, 9);
+    assert_true(f.refused_seq >= 100000 && f.refused_seq < 100000 + n);
+    ++flagged;
+  }
+  const nlohmann::json j = summary(s);
+  std::printf("%d forces flagged a refused pose\n", flagged);
+  assert_true(flagged > 0);
+  assert_int_equal(j["refused"]["too_fast"].get<int>(), n);
+  assert_int_equal(j["poses_received"].get<int>(), 2 * n);
+  assert_int_equal(j["poses_applied"].get<int>() + j["poses_superseded"].get<int>(), n);
+}
+
+// --clock device: every pose that arrives alone starts a step (pose_steps), a burst is one step
+// (the rest superseded), and when poses stop the clock steps on and trips the watchdog.
+static void test_memq_device_clock(void**) {
+  Memq& mq = rtt::keep<Memq>();
+  Client& c = rtt::keep<Client>("memq://", mq.lcm);
+  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
+  sbs::rt::Config cfg = test_config();
+  cfg.device_clock = true;
+  cfg.device_timeout = 4 / rtt::kRate;
+  cfg.watchdog = 0.05;
+  start(s, cfg, mq.lcm);
+  const int n = 100;
+  for (int k = 0; k < n; ++k, rtt::sleep_s(2 / rtt::kRate)) {
+    const double p[3] = {0.05, 0.05, 0.08 - 1e-5 * k};
+    c.pose(k, p);
+  }
+  assert_true(rtt::wait_for([&] { return c.last_force().pose_seq == n - 1; }, 2));
+  for (int k = 0; k < 50; ++k) {  // a burst
+    const double p[3] = {0.05, 0.05, 0.079};
+    c.pose(1000 + k, p);
+  }
+  assert_true(rtt::wait_for([&] { return c.last_force().pose_seq == 1049; }, 2));
+  assert_true(rtt::wait_for(
+      [&] { return c.last_force().state == SOFTBREAK_TOOL_FORCE_T_STATE_WATCHDOG; }, 2));
+  const nlohmann::json j = summary(s);
+  const int64_t pose_steps = j["pose_steps"].get<int64_t>();
+  assert_string_equal(j["clock"].get<std::string>().c_str(), "device");
+  assert_int_equal(j["poses_applied"].get<int>() + j["poses_superseded"].get<int>(), n + 50);
+  assert_true(pose_steps >= int64_t(0.9 * n));  // a pose caught by a clock step is not counted
+  assert_true(pose_steps <= n + 10);            // the burst: a few steps, not 50
+  assert_true(j["poses_superseded"].get<int>() >= 40);
+  assert_true(j["clock_steps"].get<int64_t>() > 0);
+  assert_true(j["watchdog_trips"].get<int64_t>() >= 1);  // the clock stepped on, it tripped
 }
 
 static void test_memq_watchdog(void**) {
@@ -282,6 +357,21 @@ std::vector<Force> limited_press(double max_force, double max_force_rate) {
   f.resize(size_t(n));
   return f;
 }
+// The part of the change from a to b that the limiter bounds: b's distance from the nearest
+// point of the segment [0, a] (a fall toward zero along a is free).
+double bounded_part(const double a[3], const double b[3]) {
+  const double aa = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+  const double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const double s = aa > 0 ? std::clamp(ab / aa, 0.0, 1.0) : 0.0;
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) d2 += (b[k] - s * a[k]) * (b[k] - s * a[k]);
+  return std::sqrt(d2);
+}
+double max_rise(const std::vector<Force>& f) {
+  double m = 0;
+  for (size_t i = 1; i < f.size(); ++i) m = std::max(m, bounded_part(f[i - 1].force, f[i].force));
+  return m;
+}
 double max_change(const std::vector<Force>& f) {
   double m = 0;
   for (size_t i = 1; i < f.size(); ++i) {
@@ -295,12 +385,16 @@ double max_change(const std::vector<Force>& f) {
 }  // namespace
 
 // Node contacts and fracture make the raw force jump by tenths of a newton in one step; the
-// bounded change keeps each tick's change under max_force_rate / rate, the clamp the magnitude.
+// bound keeps each tick's rise (or turn, or reversal) under max_force_rate / rate, the clamp the
+// magnitude, and a fall passes as the physics has it.
 static void test_memq_force_limits_through_fracture(void**) {
   const std::vector<Force> raw = limited_press(1000, 0);
   const std::vector<Force> slewed = limited_press(1000, 100);  // 0.1 N per 1 ms tick
   const std::vector<Force> clamped = limited_press(2.0, 0);
-  const double raw_jump = max_change(raw), slewed_jump = max_change(slewed);
+  const double raw_jump = max_change(raw), slewed_jump = max_rise(slewed);
+  double slewed_fall = 0;
+  for (size_t i = 1; i < slewed.size(); ++i)
+    slewed_fall = std::max(slewed_fall, slewed[i - 1].magnitude() - slewed[i].magnitude());
   double peak_raw = 0, peak_clamped = 0;
   int limited = 0, clamped_flags = 0;
   for (const Force& f : raw) peak_raw = std::max(peak_raw, f.magnitude());
@@ -310,11 +404,12 @@ static void test_memq_force_limits_through_fracture(void**) {
     clamped_flags += f.clamped;
   }
   std::printf(
-      "largest change in one tick: %.3f N unbounded, %.3f N bounded to 0.1 N (%d ticks cut); "
-      "peak %.3f N, clamped to %.3f N (%d ticks)\n",
-      raw_jump, slewed_jump, limited, peak_raw, peak_clamped, clamped_flags);
+      "largest change in one tick: %.3f N unbounded, rise %.3f N bounded to 0.1 N (%d ticks cut),"
+      " largest fall %.3f N; peak %.3f N, clamped to %.3f N (%d ticks)\n",
+      raw_jump, slewed_jump, limited, slewed_fall, peak_raw, peak_clamped, clamped_flags);
   assert_true(raw_jump > 0.3);              // the spike the bound is for
   assert_true(slewed_jump <= 0.1 + 1e-12);  // never more than the bound
+  assert_true(slewed_fall > 0.1);           // a fall is not held back
   assert_true(limited > 0);
   assert_true(peak_raw > 2.5);
   assert_true(peak_clamped <= 2.0 + 1e-12 && peak_clamped > 1.99);
@@ -388,8 +483,8 @@ static void test_memq_far_poses_are_placed(void**) {
   assert_int_equal(j["nodes"].get<int64_t>(), 726);          // nothing was torn off by a sweep
 }
 
-// RESET while the sphere presses: the rendered force moves from the old world's to the new
-// one's within the rate bound (the limiters are not zeroed), in RUNNING state throughout.
+// RESET while the sphere presses: the rendered force rises from the old world's to the new
+// one's within the rate bound (the limiters are not zeroed; a fall passes), in RUNNING state.
 static void test_memq_reset_in_contact_is_bounded(void**) {
   Memq& mq = rtt::keep<Memq>();
   Client& c = rtt::keep<Client>("memq://", mq.lcm);
@@ -414,12 +509,9 @@ static void test_memq_reset_in_contact_is_bounded(void**) {
     if (f[i].state != SOFTBREAK_TOOL_FORCE_T_STATE_RUNNING ||
         f[i - 1].state != SOFTBREAK_TOOL_FORCE_T_STATE_RUNNING)
       continue;
-    double d2 = 0;
-    for (int k = 0; k < 3; ++k)
-      d2 += (f[i].force[k] - f[i - 1].force[k]) * (f[i].force[k] - f[i - 1].force[k]);
-    worst = std::max(worst, std::sqrt(d2));
+    worst = std::max(worst, bounded_part(f[i - 1].force, f[i].force));
   }
-  std::printf("pressed %.3f N; largest change in a tick across the reset %.4f N (bound %.4f)\n",
+  std::printf("pressed %.3f N; largest rise in a tick across the reset %.4f N (bound %.4f)\n",
               pressed, worst, bound);
   assert_true(pressed > 4 * bound);  // a reset that zeroed the force would jump past the bound
   assert_true(worst <= bound + 1e-12);
@@ -512,6 +604,8 @@ int main(void) {
       RT_TEST(test_memq_deterministic_press_breaks),
       RT_TEST(test_memq_realtime_press_breaks),
       RT_TEST(test_memq_bad_poses_refused),
+      RT_TEST(test_memq_far_poses_never_replace_good_ones),
+      RT_TEST(test_memq_device_clock),
       RT_TEST(test_memq_watchdog),
       RT_TEST(test_memq_malformed_messages),
       RT_TEST(test_memq_force_limits_through_fracture),

@@ -145,6 +145,11 @@ static void test_tcpq_hub_restart(void**) {
   assert_false(j.is_null());
   assert_true(j["reconnects"].get<int>() >= 1);
   assert_true(j["dropped_offline"].get<int>() > 0);  // forces while the hub was down
+  // The link came up again within 20 ms of the last attempt that found the hub down, so within
+  // 20 ms of its return (retries are at most reconnect_max = 10 ms apart; with the old 1 s
+  // ceiling, 0.8 s down gave gaps of 320 to 640 ms).
+  assert_true(j["reconnect_gap_ms"].get<double>() > 0);
+  assert_true(j["reconnect_gap_ms"].get<double>() <= 20);
   // The loop kept its rate while the hub was away: ticks kept pace with the clock.
   assert_true(after.tick - before.tick > int64_t(0.8 * down_s * rtt::kRate));
   assert_true(rtt::kept_rate(j));

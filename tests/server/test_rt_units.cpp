@@ -5,6 +5,7 @@
 #include "rt_support.hpp"
 #include "realtime/config.hpp"
 #include "realtime/core.hpp"
+#include "realtime/lcm_link.hpp"
 #include "realtime/mailbox.hpp"
 #include "realtime/stats.hpp"
 #include "realtime/surface.hpp"
@@ -86,8 +87,36 @@ static void test_limiter(void**) {
   free_running.configure(1e9, 0);  // no bound on the change
   free_running.apply(big, out, &clamped, &limited);
   assert_true(out[0] == 10);
-  // A non-finite wrench never reaches the device: it renders as zero (flagged), within the
-  // rate bound from the last output, and the bound still holds on the next finite input.
+  // A fall is free: to any point between the last output and zero, in one tick.
+  Limiter fall;
+  fall.configure(10.0, 0.5);
+  const double three[3] = {3, 0, 0};
+  for (int i = 0; i < 6; ++i) fall.apply(three, out, &clamped, &limited);
+  assert_true(out[0] == 3);
+  clamped = limited = false;
+  const double lower[3] = {1.2, 0, 0};
+  fall.apply(lower, out, &clamped, &limited);
+  assert_true(out[0] == 1.2 && !limited);
+  const double none[3] = {0, 0, 0};
+  fall.apply(none, out, &clamped, &limited);
+  assert_true(out[0] == 0 && out[1] == 0 && out[2] == 0 && !limited);  // contact lost: 0 at once
+  // Rises, turns and reversals past zero are bounded from the nearest point of [0, last].
+  const double one_x[3] = {1, 0, 0};
+  for (int i = 0; i < 2; ++i) fall.apply(one_x, out, &clamped, &limited);
+  assert_true(out[0] == 1);
+  limited = false;
+  const double back[3] = {-1, 0, 0};
+  fall.apply(back, out, &clamped, &limited);  // falls to 0 free, then 0.5 the other way
+  assert_true(limited && std::fabs(out[0] + 0.5) < 1e-15);
+  fall.apply(one_x, out, &clamped, &limited);  // to 0 free, then +0.5
+  assert_true(std::fabs(out[0] - 0.5) < 1e-15);
+  fall.apply(one_x, out, &clamped, &limited);
+  limited = false;
+  const double turn[3] = {1, 1, 0};
+  fall.apply(turn, out, &clamped, &limited);  // the sideways part is a rise: bounded
+  assert_true(limited && out[0] == 1 && std::fabs(out[1] - 0.5) < 1e-15);
+  // A non-finite wrench never reaches the device: it renders as zero (flagged; a fall, so at
+  // once), and the rise bound holds on the next finite input.
   Limiter guard;
   guard.configure(2.0, 0.5);
   for (const double bad : {double(NAN), double(INFINITY), -double(INFINITY)}) {
@@ -100,10 +129,10 @@ static void test_limiter(void**) {
     guard.apply(nan_in, out, &clamped, &limited);
     assert_true(clamped);
     for (double c : out) assert_true(std::isfinite(c));
-    assert_true(std::fabs(out[0] - 0.5) < 1e-15);  // toward zero, at most 0.5 per tick
+    assert_true(out[0] == 0);
     const double two[3] = {2, 0, 0};
     guard.apply(two, out, &clamped, &limited);
-    assert_true(std::fabs(out[0] - 1.0) < 1e-15);  // from 0.5, bounded again
+    assert_true(std::fabs(out[0] - 0.5) < 1e-15);  // from 0, bounded again
   }
 }
 
@@ -292,11 +321,250 @@ static void test_core_refused_step_holds_force(void**) {
   ++t;
   assert_true(core.tick(t * ms));  // placed below the block: not swept again, nothing touched
   assert_int_equal(core.counters().unstable, 1);
-  double d2 = 0;
-  for (int i = 0; i < 3; ++i)
-    d2 += (core.out(0).force[i] - held.force[i]) * (core.out(0).force[i] - held.force[i]);
-  assert_true(std::sqrt(d2) <= cfg.max_force_rate / cfg.rate_hz + 1e-12);
-  assert_true(core.out(0).force[2] < held.force[2]);
+  // Nothing touches the tool there: the force falls to zero at once (a fall is not bounded).
+  assert_int_equal(core.out(0).contacts, 0);
+  for (int i = 0; i < 3; ++i) assert_true(core.out(0).force[i] == 0);
+  assert_false(core.out(0).limited);
+}
+
+namespace {
+Core& paper_core(const Config& cfg) {
+  sbs::Scene scene;
+  std::string error;
+  if (!sbs::load_scene(std::string(SB_SOURCE_DIR) + "/server/scenes/paper-sphere.json", scene,
+                       error))
+    fail_msg("%s", error.c_str());
+  Core& core = rtt::keep<Core>();
+  if (!core.init(scene, cfg, 0, error)) fail_msg("%s", error.c_str());
+  return core;
+}
+double magnitude(const double v[3]) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+constexpr int64_t kMs = 1000000;
+// Presses the sphere from its start 0.05 mm a tick (5 cm/s) down to depth below the block's
+// top, then holds it there until `ticks` have passed; returns the next tick.
+int64_t press_to(Core& core, double depth, int64_t t, int64_t ticks) {
+  Pose p;
+  p.position[0] = 0.05, p.position[1] = 0.05;
+  for (int64_t k = 0; k < ticks; ++k, ++t) {
+    p.position[2] = std::max(0.07 - depth, 0.08 - 0.00005 * double(t));
+    p.seq = t;
+    if (core.offer_pose(p, t * kMs) != -1) fail_msg("pose %lld refused", (long long)t);
+    core.tick(t * kMs);
+  }
+  return t;
+}
+}  // namespace
+
+// The rate bound holds on rises; a fall is free: the tick contact is lost, the force is zero.
+static void test_core_force_falls_when_contact_is_lost(void**) {
+  Config cfg;
+  cfg.max_force_rate = 100;  // 0.1 N a tick: the press's rise is cut
+  cfg.watchdog = 1.0;
+  Core& core = paper_core(cfg);
+  int64_t t = press_to(core, 0.008, 0, 600);
+  const double pressed = magnitude(core.out(0).force);
+  assert_true(pressed > 0.3);
+  assert_true(core.out(0).contacts > 0);
+  Pose p;
+  p.position[0] = 0.05, p.position[1] = 0.05, p.position[2] = 0.062;
+  double last = pressed;
+  int64_t lost_at = -1;
+  int limited_rises = 0;
+  for (int k = 0; k < 400 && lost_at < 0; ++k, ++t) {
+    p.position[2] += 0.00005;  // up 0.05 mm a tick: the body's surface follows for a while
+    p.seq = t;
+    assert_int_equal(core.offer_pose(p, t * kMs), -1);
+    core.tick(t * kMs);
+    const double f = magnitude(core.out(0).force);
+    limited_rises += core.out(0).limited;
+    assert_true(f <= last + cfg.max_force_rate / cfg.rate_hz + 1e-12);
+    last = f;
+    if (core.out(0).contacts == 0) lost_at = k;
+  }
+  assert_true(lost_at >= 0);
+  assert_true(magnitude(core.out(0).force) == 0);  // the very tick the contact went
+  std::printf("pressed %.3f N; contact lost after %lld ticks of lifting, force 0 that tick\n",
+              pressed, (long long)lost_at);
+}
+
+// PAUSE and shutdown take the force to zero linearly over ramp_down (20 ticks at 1 kHz by
+// default); the watchdog stays immediate.
+static void test_core_pause_stop_ramp_watchdog_immediate(void**) {
+  Config cfg;
+  cfg.watchdog = 0.01;
+  cfg.ramp_down = 0.02;
+  Core& core = paper_core(cfg);
+  assert_int_equal(core.ramp_ticks(), 20);
+  int64_t t = press_to(core, 0.008, 0, 600);
+  const double pressed = magnitude(core.out(0).force);
+  assert_true(pressed > 0.3);
+  Pose hold;
+  hold.position[0] = 0.05, hold.position[1] = 0.05, hold.position[2] = 0.062;
+  core.set_paused(true);
+  for (int k = 1; k <= 25; ++k, ++t) {
+    assert_int_equal(core.offer_pose(hold, t * kMs), -1);  // the device goes on sending
+    core.tick(t * kMs);
+    const double f = magnitude(core.out(0).force);
+    assert_int_equal(core.out(0).state, kStatePaused);
+    const double want = pressed * std::max(0.0, 1.0 - k / 20.0);
+    if (std::fabs(f - want) > 1e-12) fail_msg("pause tick %d: %.6f N, want %.6f N", k, f, want);
+    if (k < 20) assert_true(f > 0);
+  }
+  core.set_paused(false);
+  for (int k = 0; k < 60; ++k, ++t) {  // resumes within the rise bound
+    const double before = magnitude(core.out(0).force);
+    assert_int_equal(core.offer_pose(hold, t * kMs), -1);
+    core.tick(t * kMs);
+    assert_int_equal(core.out(0).state, kStateRunning);
+    assert_true(magnitude(core.out(0).force) <= before + cfg.max_force_rate / cfg.rate_hz + 1e-12);
+  }
+  const double again = magnitude(core.out(0).force);
+  assert_true(again > 0.3);
+  core.begin_stop();
+  for (int k = 1; k <= 20; ++k, ++t) {
+    assert_int_equal(core.offer_pose(hold, t * kMs), -1);
+    core.tick(t * kMs);
+    assert_int_equal(core.out(0).state, kStateStopping);
+    assert_true(std::fabs(magnitude(core.out(0).force) - again * (1.0 - k / 20.0)) < 1e-12);
+  }
+  // The watchdog: a fresh core pressed, then silent: zero at once when it trips.
+  Config wcfg;
+  wcfg.watchdog = 0.01;
+  Core& w = paper_core(wcfg);
+  int64_t u = press_to(w, 0.008, 0, 600);
+  assert_true(magnitude(w.out(0).force) > 0.3);
+  const int64_t last_pose = u - 1;
+  for (; w.out(0).state == kStateRunning; ++u) w.tick(u * kMs);
+  assert_int_equal(u - 1 - last_pose, 11);  // 10 ms after the last pose: the next tick trips
+  assert_true(magnitude(w.out(0).force) == 0);
+}
+
+// The jump gate keeps the reference of the last pose that passed: a far pose is refused and does
+// not move it, the next good pose passes; after a silence longer than the watchdog any pose is
+// taken and marked to be placed.
+static void test_jump_gate(void**) {
+  JumpGate g;
+  g.configure(1.0, kMs, 10 * kMs);  // 1 mm a tick
+  bool place = false;
+  const double a[3] = {0, 0, 0}, far[3] = {0, 0, 0.5}, near_a[3] = {0, 0, 0.0009};
+  assert_int_equal(g.offer(a, 0, &place), -1);
+  assert_true(place);  // the first: from anywhere
+  for (int k = 1; k <= 200; ++k) {
+    assert_int_equal(g.offer(far, k * kMs, &place), kRefuseTooFast);
+    const double good[3] = {0, 0, 0.0009 * (k % 2)};
+    assert_int_equal(g.offer(good, k * kMs, &place), -1);
+    assert_false(place);
+  }
+  assert_int_equal(g.offer(near_a, 201 * kMs, &place), -1);
+  assert_int_equal(g.offer(far, 230 * kMs, &place), -1);  // 29 ms of silence: taken, placed
+  assert_true(place);
+}
+
+// The observer on a spring rendered at 1 kHz against a device moving sinusoidally: with the
+// force of the current position the port is passive (E >= 0, the controller never acts); with
+// the force of the previous tick's position (a delayed spring, active) E goes negative, and the
+// controller keeps it at zero or above, acting only on the ticks that needed it.
+static void test_passivity_observer_and_controller(void**) {
+  const double k = 2000, dt = 1e-3;
+  auto run = [&](int delay, bool control, double* min_e, int* acted) {
+    PassivityPort port;
+    double x_prev = 0, x_old = 0;
+    *min_e = 0;
+    *acted = 0;
+    for (int n = 1; n <= 2000; ++n) {
+      const double x = 0.01 * std::sin(2 * M_PI * 5 * n * dt);
+      const double v[3] = {0, 0, (x - x_prev) / dt};
+      double f[3] = {0, 0, -k * (delay ? x_prev : x)};
+      bool clamped = false;
+      *acted += port.apply(f, v, dt, control, 100, &clamped);
+      *min_e = std::min(*min_e, port.energy());
+      x_old = x_prev;
+      x_prev = x;
+    }
+    (void)x_old;
+    return port.energy();
+  };
+  double min_e;
+  int acted;
+  run(0, true, &min_e, &acted);
+  assert_true(min_e >= 0);
+  assert_int_equal(acted, 0);
+  const double active = run(1, false, &min_e, &acted);
+  assert_true(active < 0 && min_e < 0);
+  std::printf("delayed spring: observer %.3g J after 2 s (uncontrolled)\n", active);
+  run(1, true, &min_e, &acted);
+  assert_true(min_e >= -1e-12);
+  assert_true(acted > 0 && acted < 2000);
+}
+
+// The presets' coupling on the paper block: the force follows the coupling spring (the tool
+// stops on the body while the device goes deeper), the port stays passive all through a press
+// and release, so the controller never acts, and the force stays within the preset's clamp.
+static void test_coupling_presets_are_passive(void**) {
+  for (const char* preset : {"touch", "omega"}) {
+    Config cfg;
+    assert_true(apply_device_preset(preset, cfg));
+    cfg.passivity_control = true;
+    cfg.watchdog = 1.0;
+    Core& core = paper_core(cfg);
+    assert_true(core.coupled());
+    int64_t t = press_to(core, 0.008, 0, 600);
+    const double pressed = magnitude(core.out(0).force);
+    float tool[3], q[4];
+    core.tool_pose(0, tool, q);
+    const double stretch = double(tool[2]) - 0.062;  // the tool rides above the device
+    std::printf("%s: %.3f N pressed, tool %.2f mm above the device, E %.4f J\n", preset, pressed,
+                1e3 * stretch, core.passivity_energy(0));
+    assert_true(pressed > 0.2 && pressed <= cfg.max_force + 1e-12);
+    assert_true(stretch > 0);
+    assert_true(std::fabs(pressed - cfg.coupling_stiffness * stretch) < 0.05 * pressed);
+    double min_e = 0;
+    Pose p;
+    p.position[0] = 0.05, p.position[1] = 0.05;
+    for (int k = 0; k < 400; ++k, ++t) {  // out again at 5 cm/s
+      p.position[2] = std::min(0.08, 0.062 + 0.00005 * k);
+      p.seq = t;
+      assert_int_equal(core.offer_pose(p, t * kMs), -1);
+      core.tick(t * kMs);
+      min_e = std::min(min_e, core.passivity_energy(0));
+    }
+    assert_true(min_e >= 0);
+    assert_int_equal(core.counters().passivity_corrections, 0);
+  }
+  Config c;
+  assert_true(apply_device_preset("touch", c));
+  assert_true(c.max_force == 3.3 && c.coupling_stiffness == 400);
+  assert_true(apply_device_preset("omega", c));
+  assert_true(c.max_force == 12 && c.coupling_stiffness == 5000);
+  assert_false(apply_device_preset("phantom", c));
+  std::string error;
+  Config d;
+  assert_true(
+      config_from_scene_text("{\"server\": {\"device\": \"touch\", \"max_force\": 2}}", d, error));
+  assert_true(d.max_force == 2 && d.coupling_stiffness == 400);  // a key beside the preset wins
+  assert_false(config_from_scene_text("{\"server\": {\"device\": \"phantom\"}}", d, error));
+  assert_true(error.find("server.device") != std::string::npos);
+}
+
+// Reconnection retries back off from reconnect_min and never wait longer than reconnect_max
+// (10 ms by default), however long the hub has been away: forces return within about that of
+// the hub's return. Synthetic time; the hub's port refuses at once (nothing listens there).
+static void test_reconnect_backoff_is_capped(void**) {
+  const Config cfg;
+  assert_true(cfg.reconnect_max <= 0.01);
+  LcmLink link("tcpq://127.0.0.1:1", nullptr, cfg.reconnect_min, cfg.reconnect_max);
+  int64_t now = 0, longest = 0;
+  for (int i = 0; i < 200; ++i) {
+    assert_true(link.ensure(now));
+    assert_false(link.up());
+    longest = std::max(longest, link.next_attempt_ns() - now);
+    now = link.next_attempt_ns();
+  }
+  assert_int_equal(link.failed_attempts(), 200);
+  assert_true(longest == int64_t(cfg.reconnect_max * 1e9));
+  assert_true(now > int64_t(1.5e9));  // 1.5 s of outage simulated
 }
 
 int main(void) {
@@ -309,6 +577,12 @@ int main(void) {
       cmocka_unit_test(test_surface_copy),
       cmocka_unit_test(test_core_jump_and_watchdog),
       cmocka_unit_test(test_core_refused_step_holds_force),
+      RT_TEST(test_core_force_falls_when_contact_is_lost),
+      RT_TEST(test_core_pause_stop_ramp_watchdog_immediate),
+      cmocka_unit_test(test_jump_gate),
+      cmocka_unit_test(test_passivity_observer_and_controller),
+      cmocka_unit_test(test_reconnect_backoff_is_capped),
+      RT_TEST(test_coupling_presets_are_passive),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
