@@ -184,7 +184,6 @@ struct Server::Impl {
   Latest<TopologySnap> topology;
   Latest<StatusSnap> status;
   int wake_fd = -1;  // eventfd: the loop (or request_stop) wakes the I/O thread
-  int pose_fd = -1;  // eventfd: the I/O thread wakes the device-clocked loop on a pose
   std::atomic<bool> stop{false};
   std::atomic<bool> loop_done{false};
   std::atomic<bool> io_done{false};
@@ -278,11 +277,6 @@ struct Server::Impl {
     Latest<Pose>& box = pose_box[p.tool];
     box.back() = p;
     if (box.publish()) superseded.fetch_add(1, std::memory_order_relaxed);
-    if (cfg.device_clock) {
-      const uint64_t one = 1;
-      ssize_t r = write(pose_fd, &one, sizeof one);  // non-blocking eventfd: never waits
-      (void)r;
-    }
   }
 
   // Counts a refused pose and flags it on the next force of its tool (of every tool when the
@@ -663,24 +657,34 @@ struct Server::Impl {
     (void)r;
   }
 
-  // Device clock: waits for a pose (the I/O thread's eventfd) until `until`; true if one came.
+  // Device clock: this thread owns the LCM link too (no hand-over between a receiving and a
+  // stepping thread: the step starts on the thread the pose arrived on, as a device's servo
+  // callback would). Handles input until a pose is waiting or `until`; true if one is.
   bool wait_pose(int64_t until) {
     while (true) {
       const int64_t now = mono_ns();
-      if (now >= until || stop.load(std::memory_order_relaxed)) return false;
-      const timespec ts = to_timespec(until - now);
-      pollfd p = {pose_fd, POLLIN, 0};
-      const int r = ppoll(&p, 1, &ts, nullptr);
-      if (r > 0) {
-        uint64_t n;
-        ssize_t got = read(pose_fd, &n, sizeof n);
-        (void)got;
-        for (int i = 0; i < core.tool_count(); ++i)
-          if (pose_box[i].fresh()) return true;
-        // A pose the last step took already: wait on.
-      } else if (r < 0 && errno != EINTR) {
-        return false;  // ppoll failed: the clock steps
+      if (!link->ensure(now)) {
+        std::fprintf(stderr, "softbreak-server: %s\n", link->error().c_str());
+        stop = true;
       }
+      for (int i = 0; i < core.tool_count(); ++i)
+        if (pose_box[i].fresh()) return true;
+      if (now >= until || stop.load(std::memory_order_relaxed)) return false;
+      int64_t wait = until - now;
+      if (!link->up()) wait = std::clamp<int64_t>(link->next_attempt_ns() - now, 0, wait);
+      const timespec ts = to_timespec(wait);
+      pollfd fds[2] = {{wake_fd, POLLIN, 0}, {link->fd(), POLLIN, 0}};
+      const int r = ppoll(fds, 2, &ts, nullptr);
+      if (r < 0 && errno != EINTR) return false;  // ppoll failed: the clock steps
+      if (r <= 0) continue;
+      if (fds[0].revents & POLLIN) {  // the viewer queued messages, or a stop
+        uint64_t n;
+        ssize_t got = read(wake_fd, &n, sizeof n);
+        (void)got;
+        drain_outputs(mono_ns());
+      }
+      if (fds[1].fd >= 0 && (fds[1].revents & (POLLIN | POLLERR | POLLHUP)))
+        link->handle(kMaxMessagesPerWake);
     }
   }
 
@@ -746,6 +750,10 @@ struct Server::Impl {
       core.tick(now);
       const int64_t t_step = mono_ns();
       produce_forces();
+      if (cfg.device_clock)
+        drain_outputs(mono_ns());  // this thread sends: the force goes out now
+      else
+        wake_io();  // the forces go out now, while this thread copies for the viewer
       const int64_t tick = core.ticks() - 1;
       if (tick % display_every == 0) {
         produce_display();
@@ -755,7 +763,12 @@ struct Server::Impl {
       }
       if (tick % status_every == 0) produce_status(wake);
       if (dumper && tick % dumper->every() == 0) offer_dump(tick / dumper->every());
-      wake_io();
+      if (tick % status_every == 0) {  // the status snapshot too
+        if (cfg.device_clock)
+          drain_outputs(mono_ns());
+        else
+          wake_io();
+      }
       const int64_t end = mono_ns();
       work.add(end - wake);
       step.add(t_step - t_in);
@@ -786,6 +799,12 @@ struct Server::Impl {
     if (retire_later) {
       sb_world_destroy(retire_later);
       retire_later = nullptr;
+    }
+    if (cfg.device_clock) {
+      drain_outputs(mono_ns());  // the last (zero) forces
+      loop_done = true;
+      io_done = true;
+      return;
     }
     loop_done = true;
     wake_io();
@@ -934,7 +953,6 @@ Server::~Server() {
   join();
   if (impl_->wake_fd >= 0) close(impl_->wake_fd);
   if (impl_->view_fd >= 0) close(impl_->view_fd);
-  if (impl_->pose_fd >= 0) close(impl_->pose_fd);
   if (sb_world* w = impl_->fresh_world.exchange(nullptr)) sb_world_destroy(w);
   for (sb_world* w = nullptr; impl_->retired.pop(w);) sb_world_destroy(w);
 }
@@ -986,8 +1004,7 @@ bool Server::init(const Scene& scene, const Config& cfg, const std::string& url,
     m.gate[i].configure(cfg.max_tool_speed, m.period_ns, int64_t(std::llround(cfg.watchdog * 1e9)));
   m.wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   m.view_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  m.pose_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-  if (m.wake_fd < 0 || m.view_fd < 0 || m.pose_fd < 0) {
+  if (m.wake_fd < 0 || m.view_fd < 0) {
     error = std::string("eventfd: ") + std::strerror(errno);
     return false;
   }
@@ -1028,7 +1045,7 @@ bool Server::start(std::string& error) {
       m.loop_thread = std::thread([&m] { m.deterministic_loop(); });
     } else {
       m.loop_thread = std::thread([&m] { m.tick_loop(); });
-      m.io_thread = std::thread([&m] { m.io_loop(); });
+      if (!m.cfg.device_clock) m.io_thread = std::thread([&m] { m.io_loop(); });
       m.view_thread = std::thread([&m] { m.view_loop(); });
       if (m.dumper) m.dump_thread = std::thread([&m] { m.dump_loop(); });
     }

@@ -34,13 +34,13 @@ struct Streamer {
   }
 };
 
-}  // namespace
-
-static void test_tcpq_press_and_sigterm(void**) {
+// The press through the hub until the block breaks, then SIGTERM: the force ramps down
+// (STOPPING, ramp_down = 20 ms) and ends with a zero STOPPED message. clock: fixed or device.
+void press_and_sigterm(const char* clock) {
   rtt::Hub& hub = rtt::keep<rtt::Hub>();
   assert_true(hub.start());
   rtt::ServerProc& server = rtt::keep<rtt::ServerProc>();
-  assert_true(server.start(rtt::paper_scene(), hub.url()));
+  assert_true(server.start(rtt::paper_scene(), hub.url(), {"--clock", clock}));
   Client& c = rtt::keep<Client>(hub.url());
   assert_true(rtt::wait_for([&] { return c.force_count() > 10; }, 10));  // up and connected
   c.clear_forces();
@@ -70,6 +70,11 @@ static void test_tcpq_press_and_sigterm(void**) {
   assert_false(j.is_null());
   std::printf("%s\n", j.dump().c_str());
   assert_string_equal(j["mode"].get<std::string>().c_str(), "realtime");
+  assert_string_equal(j["clock"].get<std::string>().c_str(), clock);
+  if (std::string(clock) == "device")  // poses started (nearly) every step they were in
+    assert_true(j["pose_steps"].get<double>() > 0.8 * double(j["poses_applied"].get<int64_t>()));
+  else
+    assert_int_equal(j["pose_steps"].get<int64_t>(), 0);
   // Ticks for the 1.4 s of the press, less the few a loaded machine makes the loop skip.
   assert_true(j["ticks"].get<int64_t>() > int64_t(0.9 * 1.4 * rtt::kRate));
   assert_int_equal(j["poses_received"].get<int64_t>(), sent);
@@ -79,7 +84,20 @@ static void test_tcpq_press_and_sigterm(void**) {
   assert_true(final_force.magnitude() == 0);
   assert_true(final_force.torque[0] == 0 && final_force.torque[1] == 0 &&
               final_force.torque[2] == 0);
+  int stopping = 0;
+  for (const Force& x : c.forces()) stopping += x.state == SOFTBREAK_TOOL_FORCE_T_STATE_STOPPING;
+  assert_true(stopping > 0 && stopping <= int(0.02 * rtt::kRate));  // the ramp's ticks
   hub.stop();
+}
+
+}  // namespace
+
+static void test_tcpq_press_and_sigterm(void**) {
+  press_and_sigterm("fixed");
+}
+
+static void test_tcpq_device_clock_press(void**) {
+  press_and_sigterm("device");
 }
 
 static void test_tcpq_press_client_example(void**) {
@@ -315,6 +333,7 @@ static void test_tcpq_settings_refused(void**) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       RT_TEST(test_tcpq_press_and_sigterm),
+      RT_TEST(test_tcpq_device_clock_press),
       RT_TEST(test_tcpq_press_client_example),
       RT_TEST(test_tcpq_hub_restart),
       RT_TEST(test_tcpq_flood_from_several_clients),
