@@ -18,6 +18,13 @@
 //
 // Prints one table row per run and writes them as CSV (one line per run); --samples PREFIX also
 // writes every round trip (PREFIX_<run>.csv).
+//
+//   bench_realtime --trace FILE
+//
+// instead writes what the hand feels through one press of the scripted device (the same path,
+// tick by tick on virtual time, no threads, so the trace is the same on every machine): force
+// magnitude, contacts and splits against time, with and without the force-rate limiter and the
+// virtual coupling (preset omega); tests/bench/plot_force_trace.py draws it.
 #include <lcm/lcm.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -48,6 +55,7 @@
 #include "lcmtypes/softbreak_tool_pose_t.h"
 #include "realtime/channels.hpp"
 #include "realtime/clock.hpp"
+#include "realtime/core.hpp"
 #include "realtime/realtime.hpp"
 
 namespace {
@@ -56,7 +64,7 @@ using sbs::rt::mono_ns;
 
 struct Args {
   double seconds = 60, rate = 1000;
-  std::string csv = "bench_realtime.csv", samples,
+  std::string csv = "bench_realtime.csv", samples, trace,
               scene = SB_SOURCE_DIR "/server/scenes/paper-sphere.json";
   std::vector<std::string> runs = {"tcpq", "memq"};
   bool priority = true;
@@ -270,6 +278,59 @@ bool run_memq(const Args& a, Result& r) {
   return true;
 }
 
+// One press and lift of device() through the server's core at 1 kHz, per configuration.
+bool write_trace(const Args& a) {
+  sbs::Scene scene;
+  std::string error;
+  if (!sbs::load_scene(a.scene, scene, error)) {
+    std::fprintf(stderr, "%s\n", error.c_str());
+    return false;
+  }
+  FILE* f = std::fopen(a.trace.c_str(), "w");
+  if (!f) return false;
+  std::fprintf(f, "config,t_s,force_n,contacts,splits,limited,passivity_energy_j\n");
+  struct Variant {
+    const char* name;
+    bool limiter, coupling;
+  };
+  const Variant variants[] = {{"raw", false, false},
+                              {"limiter", true, false},
+                              {"coupling", false, true},
+                              {"limiter+coupling", true, true}};
+  for (const Variant& v : variants) {
+    sbs::rt::Config cfg;
+    cfg.max_force = 1e6;  // the clamp would hide the shape
+    if (v.coupling) {
+      sbs::rt::apply_device_preset("omega", cfg);
+      cfg.max_force = 1e6;
+    }
+    if (!v.limiter) cfg.max_force_rate = 0;
+    cfg.watchdog = 10;
+    sbs::rt::Core core;
+    if (!core.init(scene, cfg, 0, error)) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return false;
+    }
+    const int64_t ms = 1000000, n = 2240;  // one cycle of device(): 0.62 + 0.5 + 0.62 + 0.5 s
+    sbs::rt::Pose p;
+    for (int64_t k = 0; k < n; ++k) {
+      device(double(k) * 1e-3, p.position);
+      p.seq = k;
+      core.offer_pose(p, k * ms);
+      core.tick(k * ms);
+      const sbs::rt::ToolOut& o = core.out(0);
+      const double m =
+          std::sqrt(o.force[0] * o.force[0] + o.force[1] * o.force[1] + o.force[2] * o.force[2]);
+      std::fprintf(f, "%s,%.3f,%.5f,%d,%lld,%d,%.6g\n", v.name, double(k) * 1e-3, m, o.contacts,
+                   (long long)core.counters().splits_total, int(o.limited),
+                   core.passivity_energy(0));
+    }
+  }
+  std::fclose(f);
+  std::printf("wrote %s\n", a.trace.c_str());
+  return true;
+}
+
 double quantile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -292,6 +353,8 @@ int main(int argc, char** argv) {
       a.csv = argv[++i];
     else if (o == "--samples" && v)
       a.samples = argv[++i];
+    else if (o == "--trace" && v)
+      a.trace = argv[++i];
     else if (o == "--scene" && v)
       a.scene = argv[++i];
     else if (o == "--no-priority")
@@ -304,7 +367,8 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: bench_realtime [--seconds S] [--rate HZ] [--csv FILE] [--samples PREFIX]\n"
-          "         [--runs tcpq,tcpq-nolock,tcpq-device,memq] [--scene FILE] [--no-priority]\n");
+          "         [--runs tcpq,tcpq-nolock,tcpq-device,memq] [--scene FILE] [--no-priority]\n"
+          "       bench_realtime --trace FILE [--scene FILE]\n");
       return 2;
     }
   }
@@ -312,6 +376,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_realtime: --seconds must be in (0, 3600] and --rate in 1..10000\n");
     return 2;
   }
+  if (!a.trace.empty()) return write_trace(a) ? 0 : 1;
   if (a.priority) mlockall(MCL_CURRENT | MCL_FUTURE);
   std::vector<Result> results;
   for (const std::string& run : a.runs) {
