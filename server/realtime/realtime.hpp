@@ -1,8 +1,10 @@
 // The real-time server: a loop thread that steps the world at a fixed rate on absolute
 // CLOCK_MONOTONIC deadlines, and an I/O thread that owns the LCM connection. They meet only in
 // lock-free mailboxes (mailbox.hpp), so a tick never allocates, locks or waits on I/O. With
-// Config::deterministic there is one thread instead, and each received pose advances exactly
-// one step (replaying a log gives bit-identical forces).
+// Config::device_clock the stepping thread owns the LCM link instead: a pose's arrival starts its
+// step there and the force is sent from there (the clock steps only when poses stop). With
+// Config::deterministic there is one thread, and each received pose advances exactly one step
+// (replaying a log gives bit-identical forces).
 //
 // Runs in a process (run_realtime, from main) or inside a test: init(), start(), then
 // request_stop() and join(); with memq:// pass the test's lcm_t as `shared`, since memq only

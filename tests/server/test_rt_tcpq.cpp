@@ -163,11 +163,14 @@ static void test_tcpq_hub_restart(void**) {
   assert_false(j.is_null());
   assert_true(j["reconnects"].get<int>() >= 1);
   assert_true(j["dropped_offline"].get<int>() > 0);  // forces while the hub was down
-  // The link came up again within 20 ms of the last attempt that found the hub down, so within
-  // 20 ms of its return (retries are at most reconnect_max = 10 ms apart; with the old 1 s
-  // ceiling, 0.8 s down gave gaps of 320 to 640 ms).
+  // The link came up again soon after the last attempt that found the hub down. Retries are at
+  // most reconnect_max = 10 ms apart (test_rt_units checks the schedule; 11 ms measured here on
+  // a loaded machine); the bound is loose for load but fails the old 1 s backoff ceiling, whose
+  // gap after 0.8 s down was 640 ms.
+  std::printf("reconnected %.1f ms after the last failed attempt\n",
+              j["reconnect_gap_ms"].get<double>());
   assert_true(j["reconnect_gap_ms"].get<double>() > 0);
-  assert_true(j["reconnect_gap_ms"].get<double>() <= 20);
+  assert_true(j["reconnect_gap_ms"].get<double>() < 200);
   // The loop kept its rate while the hub was away: ticks kept pace with the clock.
   assert_true(after.tick - before.tick > int64_t(0.8 * down_s * rtt::kRate));
   assert_true(rtt::kept_rate(j));
@@ -322,6 +325,20 @@ static void test_tcpq_settings_refused(void**) {
   unsetenv("LCM_DEFAULT_URL");
   assert_true(no_url.start({SB_SERVER_BIN, "--scene", rtt::paper_scene()}));
   assert_int_equal(no_url.wait_exit(10), 2);
+  // An unknown clock, and a clock for the mode that has none.
+  rtt::Proc& bad_clock = rtt::keep<rtt::Proc>();
+  assert_true(bad_clock.start({SB_SERVER_BIN, "--scene", rtt::paper_scene(), "--lcm-url",
+                               "tcpq://127.0.0.1:1", "--clock", "sideways"}));
+  assert_int_equal(bad_clock.wait_exit(10), 2);
+  rtt::Proc& det_clock = rtt::keep<rtt::Proc>();
+  assert_true(det_clock.start({SB_SERVER_BIN, "--scene", rtt::paper_scene(), "--lcm-url",
+                               "tcpq://127.0.0.1:1", "--deterministic", "--clock", "device"}));
+  assert_int_equal(det_clock.wait_exit(10), 2);
+  // A bad device preset names the field.
+  rtt::Proc& bad_device = rtt::keep<rtt::Proc>();
+  assert_true(bad_device.start({SB_SERVER_BIN, "--scene", rtt::paper_scene({{"device", "phantom"}}),
+                                "--lcm-url", "tcpq://127.0.0.1:1"}));
+  assert_int_equal(bad_device.wait_exit(10), 2);
   // A hub that is not there yet: the server waits for it instead of failing.
   rtt::ServerProc& early = rtt::keep<rtt::ServerProc>();
   assert_true(early.start(rtt::paper_scene(), "tcpq://127.0.0.1:1"));
