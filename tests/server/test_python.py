@@ -76,7 +76,7 @@ try:
     pump(b, 10, lambda: len(status) > 0)
     check(len(status) > 0 and status[0].rate_hz == int(RATE),
           "server_status_t from C decodes in Python")
-    check(len(status) > 0 and status[0].watchdog[0] in (0, 1) and status[0].watchdog[0] == status[0].watchdog[0]
+    check(len(status) > 0 and status[0].watchdog[0] in (0, 1)
           and len(status[0].passivity_energy) == status[0].num_tools,
           "per-tool arrays of server_status_t index in Python (watchdog, passivity_energy)")
     del a, b
