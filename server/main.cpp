@@ -1,5 +1,7 @@
 // softbreak-server: runs a scene. With --offline, as fast as possible and deterministically,
 // ending with a one-line JSON summary; with --lcm-url, in real time against LCM clients.
+#include <signal.h>
+
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -16,6 +18,16 @@ int run(int argc, char** argv) {
   bool exit_now = false;
   const int status = sbs::parse_options(argc, argv, opt, &exit_now);
   if (exit_now) return status;
+  if (!opt.offline) {
+    // Real time ends on SIGINT/SIGTERM with a zero force and a summary (run_realtime takes them
+    // by sigtimedwait): blocked from here, before the scene loads, so that one arriving while
+    // the server is still starting waits for it instead of killing it.
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  }
   sbs::Scene scene;
   std::string error;
   if (!sbs::load_scene(opt.scene_path, scene, error)) {
