@@ -234,6 +234,34 @@ static void test_paper_cylinder(void**) {
   check_paper_scene("paper-cylinder.json");
 }
 
+// The sphere press in material mode on the uniform block and on the graded Gmsh blocks
+// (tests/data/graded): each loads its mesh, breaks under the sphere and keeps its mass exactly
+// (the paper block's 7.26 kg, from the density over its 5e-4 m^3).
+static void test_material_scenes(void**) {
+  struct {
+    const char* file;
+    int nodes, tets;
+  } scenes[] = {{"material-sphere.json", 726, 2500},
+                {"graded-sphere.json", 1404, 6295},
+                {"graded-fine-sphere.json", 3920, 20562}};
+  for (const auto& sc : scenes) {
+    const Run r =
+        run_server(std::string("--offline --scene ") + SB_SOURCE_DIR "/server/scenes/" + sc.file);
+    if (r.status != 0) fail_msg("%s: exit %d: %s", sc.file, r.status, r.err.c_str());
+    const nlohmann::json j = last_json_line(r.out);
+    std::printf("%s: %d splits, %d fragments\n", sc.file, j["splits"].get<int>(),
+                j["fragments"].get<int>());
+    assert_int_equal(j["nodes_initial"].get<int>(), sc.nodes);
+    assert_int_equal(j["tets_initial"].get<int>(), sc.tets);
+    assert_int_equal(j["steps"].get<int>(), 3500);
+    assert_true(j["splits"].get<int>() > 100);
+    assert_true(j["fragments"].get<int>() > 1);
+    assert_true(j["mass_final"].get<double>() == j["mass_initial"].get<double>());
+    assert_true(std::fabs(j["mass_initial"].get<double>() - 7.26) < 1e-9);
+    assert_string_equal(j["status"].get<std::string>().c_str(), "ok");
+  }
+}
+
 static void test_bad_scenes(void**) {
   const std::string body = "\"body\": {\"type\": \"box\", \"cells\": [2, 2, 2]}";
   expect_refused("{" + body + ", \"world\": {\"dt\": -1}}", "dt");
@@ -386,6 +414,7 @@ int main(void) {
       cmocka_unit_test(test_server_section),   cmocka_unit_test(test_name_escaped),
       cmocka_unit_test(test_sleep_fields),     cmocka_unit_test(test_world_fields),
       cmocka_unit_test(test_integrator_names), cmocka_unit_test(test_vtk_frames),
+      cmocka_unit_test(test_material_scenes),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
