@@ -8,6 +8,7 @@ foreach(b bench_accuracy bench_stability bench_indentation)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${b}.cpp)
     add_executable(${b} ${b}.cpp)
     target_link_libraries(${b} PRIVATE softbreak_static softbreak_warnings m)
+    target_compile_definitions(${b} PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endif()
 endforeach()
 

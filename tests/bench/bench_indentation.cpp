@@ -34,7 +34,11 @@
 //                within 5 % of the finest, at every depth and for d >= 2.5 mm.
 // With "material", the springs come from Young's modulus (sb_world_def.youngs_modulus =
 // kMaterialE) instead of the hand-scaled k; k in the tables is then the mean spring k.
-//   bench_indentation <results dir> [quick] [material]
+// With "meshes", a different study (mesh_study below): the sphere's force at depths 1..5 mm on
+// uniform boxes and on the graded Gmsh blocks of tests/data/graded, all in material mode, beside
+// Hertz and against the finest uniform box, with each mesh's cost per 1 ms step measured in the
+// same run: the accuracy-at-rate chart.
+//   bench_indentation <results dir> [quick] [material | meshes]
 #include <array>
 #include <cstring>
 #include <functional>
@@ -212,15 +216,307 @@ double power_fit(const std::vector<double>& x, const std::vector<double>& y, dou
   return p;
 }
 
+// ---------------------------------------------------------------------------------------------
+// The mesh study ("meshes"): accuracy at rate. Every body is the paper's 10 x 10 x 5 cm block in
+// material mode (E = kMaterialE, density 1000 kg/m^3), bottom anchored, pressed at the top centre
+// by the library's 2 cm sphere (node contact, sliding) to depths 1..5 mm. Relaxation as
+// in tests/physics/test_material.cpp, so that the test's committed reference is this study's
+// number: symplectic Euler at 0.9 of its Gershgorin bound, alpha of eq. 2 near critical for the
+// slowest mode (a quarter wave over the height), every velocity zeroed each 50 steps, held until
+// the force changes by less than 1e-6 relative over 50 steps, three times in a row. Hertz:
+// F = 4/3 E* sqrt(R) d^1.5 with E* = E / (1 - nu^2), nu = 1/4 (the edge lattice's), for a
+// half-space; the block is 5 cm thick, only 2.5 to 5 contact radii at these depths, so the
+// anchored bottom stiffens it above Hertz more as d grows. The cost: the same mesh in the
+// haptic configuration (exponential step of 1 ms, fracture on, sphere held 3 mm deep), CPU
+// microseconds per step, median of repeats, with the plain spring loop timed in the same run.
+
+constexpr double kDensity = 1000;
+constexpr double kNu = 0.25;
+
+struct MeshBody {
+  std::string name;
+  std::string file;  // under tests/data; empty: a box of n x n x n/2 cells
+  int n;
+  bool uniform;
+};
+
+sb_world* make_mesh(const MeshBody& b, sb_world_def def) {
+  def.youngs_modulus = kMaterialE;
+  def.density = kDensity;
+  def.max_nodes = 400000;  // the 80x80x40 box has 269001 nodes; 0 would reserve 4 x tets
+  sb_world* w = nullptr;
+  check(sb_world_create(&def, &w), "create");
+  if (b.file.empty()) {
+    sb_box_def box = sb_default_box_def();
+    box.cells[0] = box.cells[1] = b.n, box.cells[2] = b.n / 2;
+    box.cell_size = kL / b.n;
+    check(sb_world_add_box(w, &box), "box");
+  } else {
+    const std::string path = std::string(SB_SOURCE_DIR) + "/tests/data/" + b.file;
+    check(sb_world_load_gmsh(w, path.c_str()), path.c_str());
+  }
+  const double lo[3] = {-1, -1, -1e-6}, hi[3] = {1, 1, 1e-6};
+  check(sb_world_anchor_region(w, lo, hi, nullptr), "anchor");
+  return w;
+}
+
+struct MeshResult {
+  MeshBody body;
+  sb_counts counts{};
+  double min_edge = 0;
+  std::vector<double> F, support;
+  std::vector<double> spread;  // (max - min) / mean of the force over the averaged windows
+  std::vector<int32_t> contacts;
+  int64_t steps = 0;
+  bool converged = true;
+  double us_per_step = 0, us_per_step_fracture = 0, baseline_ns = 0;
+  int64_t splits = 0;
+  bool stable = true;
+  double relax_cpu = 0;
+};
+
+// Quasi-static indentation (see above) at each depth, in order. Where the nodes at the rim of
+// the contact keep entering and leaving it, the force never settles to 1e-6: after
+// kMaxHold steps held it is the mean over the last kAverage windows of 50 steps (the spread is
+// reported: 2 % on the 1.25 mm graded block at 4 and 5 mm, the only loads that chatter).
+constexpr int kMaxHold = 20000, kAverage = 40;
+void mesh_indent(MeshResult& r, const std::vector<double>& depths) {
+  sb_world_def def = sb_default_world_def();
+  def.fracture = 0;
+  def.integrator = SB_INTEGRATOR_SYMPLECTIC_EULER;
+  sb_world* w = make_mesh(r.body, def);
+  check(sb_world_get_counts(w, &r.counts), "counts");
+  const int32_t n = r.counts.nodes, ns = r.counts.springs;
+  std::vector<int32_t> ends(static_cast<size_t>(2 * ns));
+  std::vector<double> rest_len(static_cast<size_t>(ns)), k(static_cast<size_t>(ns)),
+      m(static_cast<size_t>(n));
+  std::vector<uint8_t> anchored(static_cast<size_t>(n));
+  check(sb_world_get_springs(w, ends.data(), rest_len.data(), ns), "springs");
+  check(sb_world_get_spring_stiffness(w, k.data(), ns), "k");
+  check(sb_world_get_masses(w, m.data(), n), "masses");
+  check(sb_world_get_anchors(w, anchored.data(), n), "anchors");
+  // Gershgorin: a node's row of M^-1 K is at most 2 sum k over its springs / m.
+  std::vector<double> row(static_cast<size_t>(n), 0.0);
+  for (int32_t s = 0; s < ns; ++s)
+    for (int e = 0; e < 2; ++e) row[size_t(ends[size_t(2 * s + e)])] += 2 * k[size_t(s)];
+  double lmax = 0, kbar = 0, mbar = 0;
+  for (int32_t i = 0; i < n; ++i) lmax = std::max(lmax, row[size_t(i)] / m[size_t(i)]);
+  for (double x : k) kbar += x / ns;
+  for (double x : m) mbar += x / n;
+  r.min_edge = *std::min_element(rest_len.begin(), rest_len.end());
+  const double omega_min = 1.5707963 * std::sqrt(kMaterialE / kDensity) / kH;
+  def.dt = 0.9 * 2.0 / std::sqrt(lmax);
+  def.damping_alpha = omega_min / std::sqrt(kbar / mbar);
+  def.youngs_modulus = kMaterialE, def.density = kDensity, def.max_nodes = 400000;
+  check(sb_world_set_def(w, &def), "def");
+  sb_tool_def sphere = sb_default_tool_def();
+  sphere.radius = kR;
+  sphere.contact = SB_CONTACT_NODES;
+  double cz = kH + kR + 0.001;
+  sphere.pose = at(kL / 2, kL / 2, cz);
+  int32_t tool = -1;
+  check(sb_tool_create(w, &sphere, &tool), "sphere");
+  std::vector<double> x(size_t(3 * n)), v(size_t(3 * n));
+  auto step = [&](bool reset) {
+    check(sb_world_step(w, 1), r.body.name.c_str());
+    ++r.steps;
+    if (!reset) return;
+    std::fill(v.begin(), v.end(), 0.0);
+    check(sb_world_set_state(w, nullptr, v.data(), n), "reset");
+  };
+  auto force = [&](int32_t* contacts) {
+    double f[3];
+    check(sb_tool_get_wrench(w, tool, f, nullptr, contacts), "wrench");
+    return f[2];
+  };
+  const double t0 = sbb::thread_cpu_seconds();
+  for (double d : depths) {
+    const double z0 = cz, z1 = kH + kR - d;
+    const int ramp = 200;
+    for (int i = 1; i <= ramp; ++i) {
+      cz = z0 + (z1 - z0) * i / ramp;
+      const sb_pose p = at(kL / 2, kL / 2, cz);
+      check(sb_tool_set_pose(w, tool, &p), "pose");
+      step(i % 50 == 0);
+    }
+    double prev = NAN, F = NAN;
+    int quiet = 0;
+    bool converged = false;
+    std::vector<double> window;  // the force after each 50 steps held
+    for (int held = 0; held < kMaxHold && !converged; held += 50) {
+      for (int i = 0; i < 50; ++i) step(i == 49);
+      F = force(nullptr);
+      window.push_back(F);
+      quiet = std::fabs(F - prev) <= 1e-6 * std::fabs(F) ? quiet + 1 : 0;
+      converged = quiet >= 3;
+      prev = F;
+    }
+    double spread = 0;
+    if (!converged) {  // contact chatter: the mean of the last kAverage windows, and their spread
+      const size_t k = std::min(window.size(), size_t(kAverage));
+      double lo = 1e300, hi = -1e300, sum = 0;
+      for (size_t i = window.size() - k; i < window.size(); ++i)
+        sum += window[i], lo = std::min(lo, window[i]), hi = std::max(hi, window[i]);
+      F = sum / double(k), spread = (hi - lo) / std::fabs(F);
+    }
+    r.spread.push_back(spread);
+    r.converged = r.converged && converged;
+    int32_t contacts = 0;
+    force(&contacts);
+    r.F.push_back(F);
+    r.contacts.push_back(contacts);
+    // the spring forces on the anchored nodes: what goes through the block
+    check(sb_world_get_positions(w, x.data(), n), "positions");
+    double support = 0;
+    for (int32_t s = 0; s < ns; ++s) {
+      const int32_t a = ends[size_t(2 * s)], b = ends[size_t(2 * s + 1)];
+      if (anchored[size_t(a)] == anchored[size_t(b)]) continue;
+      double dd[3], l = 0;
+      for (int e = 0; e < 3; ++e)
+        dd[e] = x[size_t(3 * a + e)] - x[size_t(3 * b + e)], l += dd[e] * dd[e];
+      l = std::sqrt(l);
+      const double sc = -k[size_t(s)] * (l - rest_len[size_t(s)]) / l;  // force on a, along z
+      support += (anchored[size_t(a)] ? 1.0 : -1.0) * sc * dd[2];
+    }
+    r.support.push_back(-support);
+    std::printf("  %-22s d = %.1f mm: F %.5f N (%d nodes touched, %lld steps%s)\n",
+                r.body.name.c_str(), 1e3 * d, r.F.back(), contacts, (long long)r.steps,
+                converged ? ""
+                          : (", chattering: mean of the last windows, spread " +
+                             std::to_string(100 * spread) + " %")
+                                .c_str());
+    std::fflush(stdout);
+  }
+  r.relax_cpu = sbb::thread_cpu_seconds() - t0;
+  sb_world_destroy(w);
+}
+
+// The haptic configuration's cost: exponential step of 1 ms (the tick), the sphere pressed 3 mm
+// in over 100 steps and held; CPU time per step over `steps` steps, median of `repeats`. Without
+// fracture (the elastic step whose force the study measures) and with it (the scene as a haptic
+// server runs it: the splits it makes are counted and their cost is in the time).
+void mesh_cost(MeshResult& r, int repeats, int steps) {
+  for (int fracture = 0; fracture < 2; ++fracture) {
+    sb_world_def def = sb_default_world_def();
+    def.dt = 0.001;
+    def.fracture = fracture;
+    sb_world* w = make_mesh(r.body, def);
+    sb_tool_def sphere = sb_default_tool_def();
+    sphere.radius = kR;
+    sphere.pose = at(kL / 2, kL / 2, kH + kR + 0.001);
+    int32_t tool = -1;
+    check(sb_tool_create(w, &sphere, &tool), "sphere");
+    for (int i = 1; i <= 100; ++i) {
+      const sb_pose p = at(kL / 2, kL / 2, kH + kR + 0.001 - 0.004 * i / 100.0);
+      check(sb_tool_set_pose(w, tool, &p), "pose");
+      if (sb_world_step(w, 1) != SB_OK) r.stable = false;
+    }
+    std::vector<double> t;
+    for (int rep = 0; rep < repeats; ++rep) {
+      const double a = sbb::thread_cpu_seconds();
+      for (int i = 0; i < steps; ++i)
+        if (sb_world_step(w, 1) != SB_OK) r.stable = false;
+      t.push_back((sbb::thread_cpu_seconds() - a) / steps);
+    }
+    if (fracture) {
+      r.us_per_step_fracture = 1e6 * sbb::median(t);
+      sb_stats st;
+      check(sb_world_get_stats(w, &st), "stats");
+      r.splits = st.splits_total;
+    } else {
+      r.us_per_step = 1e6 * sbb::median(t);
+      r.baseline_ns = sbb::baseline_ns_per_spring(w);
+    }
+    sb_world_destroy(w);
+  }
+}
+
+int mesh_study(const std::string& dir, bool quick) {
+  std::vector<MeshBody> bodies = {
+      {"box 10x10x5", "", 10, true},
+      {"box 20x20x10", "", 20, true},
+      {"box 40x40x20", "", 40, true},
+      {"graded 2.5 mm", "graded/block_f2p5_v41.msh", 0, false},
+      {"graded 1.25 mm", "graded/block_f1p25_v41.msh", 0, false},
+  };
+  if (!quick) bodies.insert(bodies.begin() + 3, {"box 80x80x40", "", 80, true});
+  const std::vector<double> depths = {0.001, 0.002, 0.003, 0.004, 0.005};
+  const double Estar = kMaterialE / (1 - kNu * kNu);
+  std::vector<MeshResult> res;
+  for (const MeshBody& b : bodies) {
+    MeshResult r;
+    r.body = b;
+    mesh_indent(r, depths);
+    mesh_cost(r, quick ? 3 : 7, r.counts.nodes > 100000 ? 20 : 100);
+    std::printf(
+        "%-22s %6d nodes %7d springs %7d tets, shortest edge %.2f mm: %.1f us/step "
+        "(plain loop %.2f ns/spring); with fracture %.1f us/step, %lld splits%s; relaxed in "
+        "%.1f s CPU\n",
+        b.name.c_str(), r.counts.nodes, r.counts.springs, r.counts.tets, 1e3 * r.min_edge,
+        r.us_per_step, r.baseline_ns, r.us_per_step_fracture, (long long)r.splits,
+        r.stable ? "" : ", UNSTABLE", r.relax_cpu);
+    std::fflush(stdout);
+    res.push_back(r);
+  }
+  // The reference: the finest uniform box of this run.
+  const MeshResult* ref = nullptr;
+  for (const MeshResult& r : res)
+    if (r.body.uniform && (!ref || r.body.n > ref->body.n)) ref = &r;
+  FILE* cur = sbb::open_csv(dir + "/indentation_meshes.csv");
+  std::fprintf(cur,
+               "mesh,uniform,nodes,depth_m,force_N,support_force_N,hertz_force_N,"
+               "rel_error_vs_hertz,reference_force_N,rel_error_vs_reference,contacts,"
+               "chatter_spread\n");
+  FILE* sum = sbb::open_csv(dir + "/indentation_meshes_summary.csv");
+  std::fprintf(sum,
+               "mesh,uniform,nodes,springs,tets,shortest_edge_m,us_per_step,"
+               "baseline_ns_per_spring,cost_over_reference,inside_1ms_tick,"
+               "max_rel_error_vs_reference_1_5mm,rel_error_vs_reference_3mm,"
+               "max_rel_error_vs_hertz_1_5mm,reference,us_per_step_fracture,splits_in_fracture_run,"
+               "stable,converged\n");
+  for (const MeshResult& r : res) {
+    double worst = 0, worst_h = 0;
+    for (size_t i = 0; i < depths.size(); ++i) {
+      const double hertz = 4.0 / 3.0 * Estar * std::sqrt(kR) * std::pow(depths[i], 1.5);
+      const double e = r.F[i] / ref->F[i] - 1, eh = r.F[i] / hertz - 1;
+      worst = std::max(worst, std::fabs(e)), worst_h = std::max(worst_h, std::fabs(eh));
+      std::fprintf(cur, "%s,%d,%d,%.4f,%.6e,%.6e,%.6e,%.5f,%.6e,%.5f,%d,%.5f\n",
+                   r.body.name.c_str(), int(r.body.uniform), r.counts.nodes, depths[i], r.F[i],
+                   r.support[i], hertz, eh, ref->F[i], e, r.contacts[i], r.spread[i]);
+    }
+    const double e3 = r.F[2] / ref->F[2] - 1, ratio = r.us_per_step / ref->us_per_step;
+    std::fprintf(sum, "%s,%d,%d,%d,%d,%.6g,%.2f,%.4f,%.4f,%d,%.5f,%.5f,%.5f,%s,%.2f,%lld,%d,%d\n",
+                 r.body.name.c_str(), int(r.body.uniform), r.counts.nodes, r.counts.springs,
+                 r.counts.tets, r.min_edge, r.us_per_step, r.baseline_ns, ratio,
+                 int(r.us_per_step < 1000), worst, e3, worst_h, ref->body.name.c_str(),
+                 r.us_per_step_fracture, (long long)r.splits, int(r.stable), int(r.converged));
+    std::printf(
+        "%-22s force vs %s: largest |error| over 1..5 mm %.1f %%, at 3 mm %+.1f %%; vs Hertz "
+        "%.1f %%; cost %.3f x the reference's (%s a 1 ms tick)\n",
+        r.body.name.c_str(), ref->body.name.c_str(), 100 * worst, 100 * e3, 100 * worst_h, ratio,
+        r.us_per_step < 1000 ? "inside" : "outside");
+  }
+  std::printf("Hertz: E* = %.1f Pa (E %.0f Pa, nu %.2f), R = %.0f mm; F(1..5 mm) =", Estar,
+              kMaterialE, kNu, 1e3 * kR);
+  for (double d : depths)
+    std::printf(" %.5f", 4.0 / 3.0 * Estar * std::sqrt(kR) * std::pow(d, 1.5));
+  std::printf(" N\n");
+  std::fclose(cur);
+  std::fclose(sum);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const std::string dir = argc > 1 ? argv[1] : ".";
-  bool quick = false;
+  bool quick = false, meshes = false;
   for (int i = 2; i < argc; ++i) {
     if (std::strcmp(argv[i], "quick") == 0) quick = true;
     if (std::strcmp(argv[i], "material") == 0) g_modulus = kMaterialE;
+    if (std::strcmp(argv[i], "meshes") == 0) meshes = true;
   }
+  if (meshes) return mesh_study(dir, quick);
   const std::vector<int> resolutions =
       quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 30, 40};
   const std::vector<double> strains = {0.0025, 0.005, 0.0075, 0.01};

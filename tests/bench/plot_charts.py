@@ -346,3 +346,68 @@ fig.tight_layout()
 fig.savefig(os.path.join(RESULTS, "chart4_indentation.png"), dpi=110)
 plt.close(fig)
 print("charts written to", RESULTS)
+
+# ----------------------------------------------------------------------------------------------
+# Chart 5: accuracy at rate. Every uniform and graded mesh of bench_indentation's "meshes" study a
+# point: the largest |error| of the sphere's force over depths 1..5 mm against the finest uniform
+# box (the reference), against CPU microseconds per 1 ms step of the same mesh.
+if os.path.exists(os.path.join(RESULTS, "indentation_meshes_summary.csv")):
+    msum = read("indentation_meshes_summary.csv")
+    mcur = read("indentation_meshes.csv")
+    ref_name = msum[0]["reference"]
+    fig, axes = plt.subplots(1, 2, figsize=(15, 6))
+    ax = axes[0]
+    floor = 0.3  # % : where the reference itself (error 0) is drawn
+    for s in msum:
+        x = num(s["us_per_step"])
+        e = 100 * num(s["max_rel_error_vs_reference_1_5mm"])
+        e3 = 100 * abs(num(s["rel_error_vs_reference_3mm"]))
+        uniform = s["uniform"] == "1"
+        paper = s["mesh"] == "box 10x10x5"
+        is_ref = s["mesh"] == ref_name
+        col = "tab:blue" if uniform else "tab:red"
+        ax.loglog([x], [max(e, floor)], marker="*" if paper else ("o" if uniform else "D"),
+                  markersize=16 if paper else 9, color=col, markeredgecolor="k", linestyle="none")
+        if not is_ref:
+            ax.loglog([x], [max(e3, floor)], marker="_", markersize=12, color=col, linestyle="none")
+        lab = "%s\n%s nodes%s%s" % (s["mesh"], s["nodes"], "\n(the paper's block)" if paper else "",
+                                    "\n(reference: error 0)" if is_ref else "")
+        ax.annotate(lab, (x, max(e, floor)), textcoords="offset points", xytext=(8, -4), fontsize=7)
+    ax.axvline(1000, color="k", linestyle="--", linewidth=1)
+    ax.text(1000, 60, " 1 ms tick", fontsize=8, va="top")
+    ax.axhline(5, color="grey", linestyle=":", linewidth=1)
+    ax.text(ax.get_xlim()[0] * 1.1 if ax.get_xlim()[0] > 0 else 10, 5.3, "5 %", fontsize=8, color="grey")
+    ax.plot([], [], "o", color="tab:blue", markeredgecolor="k", label="uniform box (max over 1..5 mm)")
+    ax.plot([], [], "D", color="tab:red", markeredgecolor="k", label="graded Gmsh block (max over 1..5 mm)")
+    ax.plot([], [], "_", color="k", markersize=12, label="error at 3 mm")
+    ax.set_xlabel("CPU microseconds per step (exponential, dt 1 ms, sphere 3 mm deep, no fracture)")
+    ax.set_ylabel("largest |F / F_ref - 1| over depths 1..5 mm (%)")
+    ax.set_title("accuracy at rate: force error against the %s box, against cost" % ref_name.replace("box ", ""),
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    ax = axes[1]
+    names = [s["mesh"] for s in msum]
+    cols = plt.cm.viridis([i / max(1, len(names) - 1) * 0.85 for i in range(len(names))])
+    for name, col in zip(names, cols):
+        rs = [r for r in mcur if r["mesh"] == name]
+        uniform = rs[0]["uniform"] == "1"
+        ax.plot([1e3 * num(r["depth_m"]) for r in rs], [1e3 * num(r["force_N"]) for r in rs], color=col,
+                marker="o" if uniform else "D", linestyle="-" if uniform else "--", label=name)
+    rs = [r for r in mcur if r["mesh"] == names[0]]
+    dd = [0.05 * i for i in range(1, 101)]
+    h1 = num(rs[0]["hertz_force_N"]) / (num(rs[0]["depth_m"]) * 1e3) ** 1.5
+    ax.plot(dd, [1e3 * h1 * x ** 1.5 for x in dd], color="k", linestyle=":",
+            label="Hertz, half-space (E* = E / (1 - 1/16))")
+    ax.set_xlabel("depth d (mm)")
+    ax.set_ylabel("force F (mN)")
+    ax.set_title("force against depth, 2 cm sphere, 10 x 10 x 5 cm block, E = 6 kPa (material mode), "
+                 "bottom anchored", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.suptitle("Chart 5: accuracy at rate. Each mesh a point; the paper's block starred; "
+                 "the 1 ms haptic tick dashed")
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, "chart5_accuracy_at_rate.png"), dpi=110)
+    plt.close(fig)
+    print("chart 5 written to", RESULTS)

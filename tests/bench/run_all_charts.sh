@@ -3,7 +3,7 @@
 # missing, builds the benchmarks (Release, own build directory), runs them one after the other
 # (they time themselves with thread CPU clocks, so run nothing heavy beside them) and draws the
 # PNGs.
-#   bash tests/bench/run_all_charts.sh            # everything (about 12 minutes on 2 cores)
+#   bash tests/bench/run_all_charts.sh            # everything (about 17 minutes on 2 cores)
 #   SB_SKIP_DEPS=1 bash tests/bench/run_all_charts.sh   # skip tests/install_deps.sh
 #   SB_BUILD_DIR=/tmp/b bash tests/bench/run_all_charts.sh
 # Outputs: tests/bench/results/*.csv, *.png; a log of each program's output beside them.
@@ -24,16 +24,20 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSOFTBREAK_BUILD_SER
 cmake --build "$build" -j "$(nproc)" --target bench_accuracy bench_stability bench_indentation
 
 mkdir -p "$results"
+# run NAME [LOG [ARGS...]]: one benchmark, its output also in results/LOG.log (default NAME)
 run() {
-  local name=$1
-  echo "=== $name"
+  local name=$1 log=${2:-$1}
+  shift $(( $# < 2 ? $# : 2 ))
+  echo "=== $log"
   local t0
   t0=$(date +%s)
-  "$build/tests/bench/$name" "$results" | tee "$results/$name.log"
-  echo "--- $name: $(( $(date +%s) - t0 )) s"
+  "$build/tests/bench/$name" "$results" "$@" | tee "$results/$log.log"
+  echo "--- $log: $(( $(date +%s) - t0 )) s"
 }
 run bench_stability
 run bench_indentation
+# accuracy at rate (chart 5): uniform and graded meshes in material mode, about 5 minutes
+run bench_indentation bench_indentation_meshes meshes
 run bench_accuracy
 
 echo "=== charts"
