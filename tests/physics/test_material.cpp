@@ -33,14 +33,18 @@ struct Body {
 
 // The paper's 10 x 10 x 5 cm block at four resolutions (10x10x5 and 40x40x20 are the two whose
 // hand-scaled k drifted from 6.26 to 5.60 kPa), the same block graded by Gmsh (0.5 mm at one top
-// corner, 1 cm elsewhere), an irregular Gmsh cube (8 cm, OpenCASCADE, three volumes of the one
-// material) and TetGen's L-shaped prism (quality 1.4, 27 cm^2 cross-section).
+// corner, 1 cm elsewhere), the two blocks graded for the sphere of tests/data/graded (2.5 and
+// 1.25 mm under the top centre, 1 cm away from it), an irregular Gmsh cube (8 cm, OpenCASCADE,
+// three volumes of the one material) and TetGen's L-shaped prism (quality 1.4, 27 cm^2
+// cross-section).
 const Body kBodies[] = {
     {"box 4x4x2", nullptr, {4, 4, 2}, 0.025, 0.01},
     {"box 10x10x5", nullptr, {10, 10, 5}, 0.01, 0.01},
     {"box 20x20x10", nullptr, {20, 20, 10}, 0.005, 0.01},
     {"box 40x40x20", nullptr, {40, 40, 20}, 0.0025, 0.01},
     {"graded_block (Gmsh)", "corpus/graded_block_v41.msh", {0, 0, 0}, 0, 0.01},
+    {"graded block 2.5 mm", "graded/block_f2p5_v41.msh", {0, 0, 0}, 0, 0.01},
+    {"graded block 1.25 mm", "graded/block_f1p25_v41.msh", {0, 0, 0}, 0, 0.01},
     {"inclusions (Gmsh)", "corpus/inclusions_v41.msh", {0, 0, 0}, 0, 0.0064},
     {"l_prism (TetGen)", "corpus/l_prism.node", {0, 0, 0}, 0, 0.0027},
 };
@@ -201,6 +205,98 @@ void material_fit(void** state) {
   // Anchored, the bottom cannot spread: stiffer, by 1.3 % (inclusions) .. 7.0 % (box 4x4x2);
   // the boxes 10x10x5 and 40x40x20 read 5175 and 5170 Pa.
   assert_true(anchored.E > rollers.E && anchored.E < 1.08 * rollers.E);
+}
+
+// The sphere's force on a graded block at 3 mm, against the finest uniform box's. The study of
+// bench_indentation ("meshes") exactly: E = 6 kPa, density 1000 kg/m^3, bottom anchored, the
+// library's 2 cm sphere at the top centre taken 1, 2, 3 mm deep (200 steps each), each depth
+// relaxed as compress() does (symplectic Euler at 0.9 of the Gershgorin bound, damping near
+// critical for the slowest mode, velocities zeroed each 50 steps) until the force changes by less
+// than 1e-6 relative over 50 steps three times in a row, or, where the rim's nodes chatter, for
+// 20000 steps and then the mean over the last 40 windows.
+double sphere_force_3mm(const char* file) {
+  constexpr double kIndentE = 6000, kR = 0.02, kH = 0.05;
+  sb_world_def def = sb_default_world_def();
+  def.youngs_modulus = kIndentE;
+  def.density = kRho;
+  def.fracture = 0;
+  def.max_nodes = 40000;
+  def.integrator = SB_INTEGRATOR_SYMPLECTIC_EULER;
+  const Body b = {file, file, {0, 0, 0}, 0, 0.01};
+  sb_world* w = make(b, def);
+  const double alo[3] = {-1, -1, -1e-6}, ahi[3] = {1, 1, 1e-6};
+  SB_CHECK(sb_world_anchor_region(w, alo, ahi, nullptr));
+  const int32_t n = w->topo.node_count;
+  double kbar = 0, mbar = 0;
+  for (int32_t s = 0; s < w->topo.spring_count; ++s)
+    kbar += w->topo.spring_k[size_t(s)] / w->topo.spring_count;
+  for (int32_t i = 0; i < n; ++i) mbar += w->mass[size_t(i)] / n;
+  def.dt = 0.9 * stable_dt(w);
+  def.damping_alpha = 1.5707963 * std::sqrt(kIndentE / kRho) / kH / std::sqrt(kbar / mbar);
+  SB_CHECK(sb_world_set_def(w, &def));
+  sb_tool_def sphere = sb_default_tool_def();
+  sphere.radius = kR;
+  sphere.contact = SB_CONTACT_NODES;
+  auto pose_at = [&](double z) {
+    sb_pose p;
+    p.position[0] = 0.05, p.position[1] = 0.05, p.position[2] = z;
+    p.orientation[0] = 1, p.orientation[1] = p.orientation[2] = p.orientation[3] = 0;
+    return p;
+  };
+  double cz = kH + kR + 0.001;
+  sphere.pose = pose_at(cz);
+  int32_t tool = -1;
+  SB_CHECK(sb_tool_create(w, &sphere, &tool));
+  std::vector<double> v(size_t(3 * n), 0.0);
+  auto step = [&](bool reset) {
+    SB_CHECK(sb_world_step(w, 1));
+    if (reset) SB_CHECK(sb_world_set_state(w, nullptr, v.data(), n));
+  };
+  double F = NAN;
+  for (double d : {0.001, 0.002, 0.003}) {
+    const double z0 = cz, z1 = kH + kR - d;
+    for (int i = 1; i <= 200; ++i) {
+      cz = z0 + (z1 - z0) * i / 200;
+      const sb_pose p = pose_at(cz);
+      SB_CHECK(sb_tool_set_pose(w, tool, &p));
+      step(i % 50 == 0);
+    }
+    std::vector<double> window;
+    double prev = NAN;
+    int quiet = 0;
+    bool converged = false;
+    for (int held = 0; held < 20000 && !converged; held += 50) {
+      for (int i = 0; i < 50; ++i) step(i == 49);
+      double f[3];
+      SB_CHECK(sb_tool_get_wrench(w, tool, f, nullptr, nullptr));
+      F = f[2];
+      window.push_back(F);
+      quiet = std::fabs(F - prev) <= 1e-6 * std::fabs(F) ? quiet + 1 : 0;
+      converged = quiet >= 3;
+      prev = F;
+    }
+    if (!converged) {
+      const size_t k = std::min(window.size(), size_t(40));
+      F = 0;
+      for (size_t i = window.size() - k; i < window.size(); ++i) F += window[i] / double(k);
+    }
+  }
+  sb_world_destroy(w);
+  return F;
+}
+
+void graded_indentation(void**) {
+  // bench_indentation ... meshes, 2026-12-16 (tests/bench/results/indentation_meshes.csv)
+  constexpr double kReference = 0.20808;    // N at 3 mm on the 80x80x40 box (269001 nodes)
+  constexpr double kGradedBench = 0.20807;  // N at 3 mm, this block in the same study
+  const double F = sphere_force_3mm("graded/block_f2p5_v41.msh");
+  std::printf("  graded block 2.5 mm, sphere 3 mm deep: %.5f N (%+.2f %% against the %s box)\n", F,
+              100 * (F / kReference - 1), "80x80x40");
+  // the study's number, to its printed digits (the same computation)
+  assert_true(std::fabs(F / kGradedBench - 1) <= 5e-5);
+  // the target: within 5 % of the finest uniform mesh (measured -0.005 % at 3 mm; over 1..5 mm
+  // the largest difference is 2.0 %, at 5 mm), at 1/200 of its cost per step
+  assert_true(std::fabs(F / kReference - 1) <= 0.05);
 }
 
 // Every spring's k is the sum of the shares of the tets that hold its edge now, recomputed here
@@ -381,7 +477,7 @@ void bad_material(void**) {
 
 int main(void) {
   constexpr size_t n = sizeof kBodies / sizeof kBodies[0];
-  static CMUnitTest tests[n + 5];
+  static CMUnitTest tests[n + 6];
   for (size_t i = 0; i < n; ++i)
     tests[i] = {kBodies[i].name, material_fit, nullptr, nullptr, const_cast<Body*>(&kBodies[i])};
   tests[n] = cmocka_unit_test(split_keeps_shares);
@@ -389,5 +485,6 @@ int main(void) {
   tests[n + 2] = cmocka_unit_test(bad_material);
   tests[n + 3] = cmocka_unit_test(material_scene_determinism);
   tests[n + 4] = cmocka_unit_test(material_scene_implicit);
+  tests[n + 5] = cmocka_unit_test(graded_indentation);
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
