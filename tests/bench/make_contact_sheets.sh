@@ -2,7 +2,10 @@
 # Reproduces the seed paper's Figs. 5 and 6 (a block broken by a sphere and by a cylinder, frames
 # a-e) as contact sheets: builds softbreak-server and contact_sheet, dumps each shipped scene
 # every 5 steps with its own camera (the scene's "render" section), and tiles five frames side
-# by side into tests/bench/results/paper-sphere-sheet.png and paper-cylinder-sheet.png.
+# by side into tests/bench/results/paper-sphere-sheet.png and paper-cylinder-sheet.png. Then the
+# same sphere press in material mode (youngs_modulus 4.5 kPa, the paper block's mass as a
+# density, 1 ms steps) on the uniform 10x10x5 box and on the two graded Gmsh blocks of
+# tests/data/graded, one row each, into tests/bench/results/graded-sphere-sheet.png.
 #
 #   bash tests/bench/make_contact_sheets.sh [build-dir]
 #
@@ -32,3 +35,21 @@ for scene in paper-sphere paper-cylinder; do
   done
   "$build/tests/bench/contact_sheet" --gap 8 "tests/bench/results/$scene-sheet.png" "${frames[@]}"
 done
+
+# The uniform block and the graded ones in the same material, frames a-e in rows.
+frames=()
+for scene in material-sphere graded-sphere graded-fine-sphere; do
+  "$build/server/softbreak-server" --offline --scene "server/scenes/$scene.json" \
+    --dump "$work/$scene" --dump-every 50 | tail -n 1 > "$work/$scene.json"
+  echo "$scene:"
+  for t in $times; do
+    f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
+          if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' \
+          "$work/$scene/frames.csv")
+    frames+=("$work/$scene/$f")
+    awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
+      "$work/$scene/frames.csv"
+  done
+done
+"$build/tests/bench/contact_sheet" --gap 8 --columns 5 --half \
+  tests/bench/results/graded-sphere-sheet.png "${frames[@]}"
