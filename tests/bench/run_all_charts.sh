@@ -36,7 +36,7 @@ run() {
 }
 run bench_stability
 run bench_indentation
-# accuracy at rate (chart 5): uniform and graded meshes in material mode, about 5 minutes
+# accuracy at rate (chart 5): uniform and graded meshes in material mode, about 7 minutes of CPU
 run bench_indentation bench_indentation_meshes meshes
 run bench_accuracy
 
