@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 src = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "results", "bench_peers.csv")
-out = sys.argv[2] if len(sys.argv) > 2 else os.path.join(HERE, "results", "chart5_speed_peers.png")
+out = sys.argv[2] if len(sys.argv) > 2 else os.path.join(HERE, "results", "chart6_speed_peers.png")
 
 with open(src, newline="") as f:
     rows = list(csv.DictReader(f))

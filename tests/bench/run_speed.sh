@@ -7,7 +7,7 @@
 #   SB_SKIP_DEPS=1 bash tests/bench/run_speed.sh   # skip installing packages
 #   SB_REPEATS=5 SB_BUILD_DIR=/tmp/b bash tests/bench/run_speed.sh
 # Outputs: tests/bench/bench_step.csv, tests/bench/results/bench_peers.csv and
-# chart5_speed_peers.png, and each program's log beside them.
+# chart6_speed_peers.png, and each program's log beside them.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$(pwd)
@@ -33,4 +33,4 @@ echo "=== bench_step"
 echo "=== bench_peers"
 "$build/tests/bench/bench_peers" "$results/bench_peers.csv" "$((repeats + 2))" |
   tee "$results/bench_peers.log"
-/usr/bin/python3 tests/bench/plot_peers.py "$results/bench_peers.csv" "$results/chart5_speed_peers.png"
+/usr/bin/python3 tests/bench/plot_peers.py "$results/bench_peers.csv" "$results/chart6_speed_peers.png"
