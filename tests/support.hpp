@@ -119,9 +119,13 @@ inline void check_topology(const sb_world* w) {
       const double d = w->rest[size_t(3 * a + k)] - w->rest[size_t(3 * b + k)];
       d2 += d * d;
     }
-    if (std::fabs(std::sqrt(d2) - t.spring_rest[size_t(s)]) > 1e-12)
-      fail_msg("spring %d-%d rest length %g, rest positions say %g", a, b, t.spring_rest[size_t(s)],
-               std::sqrt(d2));
+    // (the length it was made with: plastic flow moves spring_rest, never spring_rest0)
+    if (std::fabs(std::sqrt(d2) - t.spring_rest0[size_t(s)]) > 1e-12)
+      fail_msg("spring %d-%d rest length when made %g, rest positions say %g", a, b,
+               t.spring_rest0[size_t(s)], std::sqrt(d2));
+    if (w->def.yield_strain == 0 && t.spring_rest[size_t(s)] != t.spring_rest0[size_t(s)])
+      fail_msg("spring %d-%d rest length %g moved without plasticity (made %g)", a, b,
+               t.spring_rest[size_t(s)], t.spring_rest0[size_t(s)]);
     if (t.find_spring(a, b) != s || t.find_spring(b, a) != s)
       fail_msg("spring %d-%d not found by its ends", a, b);
   }

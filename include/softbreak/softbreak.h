@@ -110,6 +110,14 @@ typedef struct sb_world_def {
      1/4; the value is checked and kept for callers. (0.25) */
   double poisson_ratio;
   double stretch_limit; /* l_p of eq. 7: a spring breaks beyond l_p * rest length (1.3) */
+  /* plasticity (Mueller & Gross 2004): a spring whose elastic strain |l - l0| / L0 (L0 its rest
+     length when made) exceeds yield_strain moves its rest length l0 toward its length l by
+     plastic_creep_rate x dt of the way each step, with |l0 / L0 - 1| kept within
+     plastic_max_strain, so a dent stays after the tool leaves. 0 = purely elastic (0); must be
+     below the breaking strain stretch_limit - 1 when fracture is on */
+  double yield_strain;
+  double plastic_creep_rate; /* per second, >= 0; rate x dt above 1 counts as 1 (10) */
+  double plastic_max_strain; /* the most a rest length can drift from L0, in [0, 1) (0.5) */
   /* time stepping */
   double dt;                 /* seconds per step (0.01) */
   int32_t substeps;          /* each step is this many substeps of dt / substeps (1) */
@@ -362,6 +370,13 @@ SB_API sb_status sb_world_get_anchors(const sb_world* world, uint8_t* out, int32
 SB_API sb_status sb_world_set_state(sb_world* world, const double* positions,
                                     const double* velocities, int32_t node_count);
 
+/* Overwrites the springs' rest lengths (spring_count doubles, in sb_world_get_springs' order, as
+ * it returns them), e.g. to restore a snapshot taken with sb_world_get_springs, positions and
+ * velocities after plastic flow (yield_strain) moved them. spring_count must be the current
+ * count and every length finite and > 0. Sleeping nodes wake. (never allocates) */
+SB_API sb_status sb_world_set_rest_lengths(sb_world* world, const double* rest_lengths,
+                                           int32_t spring_count);
+
 /* Tet corner indices (4 x tets); capacity is in tets. (never allocates) */
 SB_API sb_status sb_world_get_tets(const sb_world* world, int32_t* out, int32_t capacity);
 
@@ -371,7 +386,9 @@ SB_API sb_status sb_world_get_springs(const sb_world* world, int32_t* out_ends,
                                       double* out_rest_lengths, int32_t capacity);
 
 /* Stiffness k of eq. 5 of each spring (springs entries, in sb_world_get_springs' order): def's
- * spring_k for every spring in the paper's mode, from the tets sharing it with youngs_modulus.
+ * spring_k for every spring in the paper's mode until a split shares a duplicated spring's k
+ * between its copies (each keeps k x its tets / the spring's tets before), from the tets sharing
+ * it with youngs_modulus.
  * For stability bounds and energies. (never allocates) */
 SB_API sb_status sb_world_get_spring_stiffness(const sb_world* world, double* out,
                                                int32_t capacity);

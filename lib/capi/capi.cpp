@@ -94,6 +94,20 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
     return fail(SB_ERR_RANGE, "%s: max_nodes = %d must be >= 0", fn, d.max_nodes);
   if ((d.inversion_guard != 0 && d.inversion_guard != 1) || (d.fracture != 0 && d.fracture != 1))
     return fail(SB_ERR_RANGE, "%s: inversion_guard and fracture must be 0 or 1", fn);
+  // Plasticity: a yield past the breaking strain would never be reached before the spring breaks.
+  if ((s = nonneg(d.yield_strain, "yield_strain")) ||
+      (s = nonneg(d.plastic_creep_rate, "plastic_creep_rate")) ||
+      (s = nonneg(d.plastic_max_strain, "plastic_max_strain")))
+    return s;
+  if (d.fracture && d.yield_strain > 0 && !(1 + d.yield_strain < d.stretch_limit))
+    return fail(SB_ERR_INVALID,
+                "%s: yield_strain = %g must be below the breaking strain stretch_limit - 1 = %g "
+                "when fracture is on",
+                fn, d.yield_strain, d.stretch_limit - 1);
+  if (!(d.plastic_max_strain < 1))
+    return fail(SB_ERR_INVALID,
+                "%s: plastic_max_strain = %g must be < 1 (a rest length cannot shrink to zero)", fn,
+                d.plastic_max_strain);
   return SB_OK;
 }
 
@@ -222,6 +236,9 @@ sb_world_def sb_default_world_def(void) {
   d.damping_alpha = 10.0;  // Table 1
   d.spring_k = 30.0;       // Table 1
   d.stretch_limit = 1.3;   // Table 1
+  d.yield_strain = 0;      // elastic until it breaks, as in the paper
+  d.plastic_creep_rate = 10;
+  d.plastic_max_strain = 0.5;
   d.youngs_modulus = 0;    // the paper's one k
   d.poisson_ratio = 0.25;  // what a lattice of edge springs gives
   d.dt = 0.01;             // Table 1
@@ -642,6 +659,26 @@ sb_status sb_world_set_state(sb_world* world, const double* positions, const dou
   }
   if (positions) copy_bytes(world->pos(), positions, sizeof(double) * n3);
   if (velocities) copy_bytes(world->vel(), velocities, sizeof(double) * n3);
+  sleep_wake_all(world);
+  return SB_OK;
+}
+
+sb_status sb_world_set_rest_lengths(sb_world* world, const double* rest_lengths,
+                                    int32_t spring_count) {
+  SB_REQUIRE(world);
+  SB_REQUIRE(rest_lengths);
+  sb::Topology& t = world->topo;
+  if (spring_count != t.spring_count)
+    return fail(SB_ERR_RANGE,
+                "sb_world_set_rest_lengths: spring_count = %d but the world has %d springs",
+                spring_count, t.spring_count);
+  for (int32_t s = 0; s < spring_count; ++s)
+    if (!(std::isfinite(rest_lengths[s]) && rest_lengths[s] > 0))
+      return fail(SB_ERR_INVALID,
+                  "sb_world_set_rest_lengths: rest_lengths[%d] = %g must be finite and > 0", s,
+                  rest_lengths[s]);
+  copy_bytes(t.spring_rest.data(), rest_lengths, sizeof(double) * size_t(spring_count));
+  world->active_dirty = true;  // the force pass's copy of the rest lengths
   sleep_wake_all(world);
   return SB_OK;
 }

@@ -2,6 +2,7 @@
 // fracture). Each substep integrates from one buffer into the other, so a step that diverges is
 // undone by not swapping; fracture runs once per step, after the checks, so topology never needs
 // undoing.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -42,8 +43,10 @@ bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
   SpringView springs = w->active_count >= 0 ? SpringView{w->active_count, w->active_ends.data(),
                                                          w->active_rest.data(), w->active_k.data()}
                                             : all_springs(topo);
-  // The paper's mode: one k for every spring, read once rather than from a per-spring array.
-  if (!topo.material_springs) springs.k = nullptr, springs.k_uniform = w->def.spring_k;
+  // The paper's mode: one k for every spring, read once rather than from a per-spring array
+  // (until a split shares a spring's k between its copies).
+  if (!topo.material_springs && !topo.k_shared)
+    springs.k = nullptr, springs.k_uniform = w->def.spring_k;
   const double max_len2 =
       spring_forces(springs, x, w->f.data(), w->def.stretch_limit, step.candidates,
                     &step.candidate_count, spring_scratch, topo.spring_capacity);
@@ -89,6 +92,19 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
   *sums = integrate_explicit(w->def.integrator, topo.node_count, w->coef.data(), w->mass.data(),
                              w->fixed.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1);
   return true;
+}
+
+// Stage 6: plastic flow (off unless def.yield_strain > 0), once a step over every spring. After
+// the checks, so a step rolled back never moved a rest length; after fracture, which judged the
+// springs by the rest lengths the force pass saw.
+void stage_plastic(sb_world* w) {
+  Topology& topo = w->topo;
+  const PlasticParams p{w->def.yield_strain, std::min(1.0, w->def.plastic_creep_rate * w->def.dt),
+                        w->def.plastic_max_strain};
+  const int32_t changed =
+      plastic_flow(topo.spring_count, topo.spring_nodes.data(), topo.spring_rest0.data(),
+                   topo.spring_rest.data(), w->pos(), p);
+  if (changed > 0 && w->active_count >= 0) w->active_dirty = true;  // its copy of rest lengths
 }
 
 sb_status scratch_too_small(const sb_world* w, const char* stage) {
@@ -187,7 +203,8 @@ sb_status world_step(sb_world* w) {
   }
   // Stage 5: fracture, once per step on the over-stretched springs of the last force pass.
   if (w->def.fracture) fracture_stage(w, step.candidates, step.candidate_count);
-  // Stage 6: sleeping (off unless def.sleep_speed > 0).
+  if (w->def.yield_strain > 0) stage_plastic(w);
+  // Stage 7: sleeping (off unless def.sleep_speed > 0).
   sleep_stage(w);
   ++w->steps;
   w->time += w->def.dt;

@@ -23,12 +23,16 @@ uint64_t new_world_version() {
 
 void world_refresh_constants(sb_world* w) {
   Topology& topo = w->topo;
-  // The paper's mode: every spring has the def's k (which sb_world_set_def may change).
-  if (!topo.material_springs) {
+  // The paper's mode: every spring has the def's k (which sb_world_set_def may change), or the
+  // share of it that its tets carry once a split has shared it between copies (fracture/split).
+  if (!topo.material_springs && topo.paper_k != w->def.spring_k) {
+    const double scale = w->def.spring_k / topo.paper_k;
     for (int32_t s = 0; s < topo.spring_count; ++s) {
-      if (topo.spring_k[size_t(s)] != w->def.spring_k) w->active_dirty = true;
-      topo.spring_k[size_t(s)] = w->def.spring_k;
+      double& k = topo.spring_k[size_t(s)];
+      k = k == topo.paper_k ? w->def.spring_k : k * scale;
     }
+    topo.paper_k = w->def.spring_k;
+    w->active_dirty = true;
   }
   for (int32_t i = 0; i < topo.node_count; ++i) node_refresh_coefficients(w, i);
   w->coef_h = w->def.dt / w->def.substeps;

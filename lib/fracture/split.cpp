@@ -83,17 +83,32 @@ int32_t split_by(sb_world* w, int32_t p, Moves moves) {
         if (o == k) continue;
         const int32_t r = tn[o];
         const int32_t s_old = topo.find_spring(p, r);
-        double l0 = 0, k_old = w->def.spring_k;
+        double l0 = 0, l0_made = 0, k_old = w->def.spring_k;
         if (s_old < 0) {  // cannot happen while every tet edge has its spring; stay correct anyway
           double d2 = 0;
           for (int d = 0; d < 3; ++d) {
             const double e = w->rest[size_t(3 * p + d)] - w->rest[size_t(3 * r + d)];
             d2 += e * e;
           }
-          l0 = std::sqrt(d2);
+          l0 = l0_made = std::sqrt(d2);
         } else {
+          // the copy keeps the spring's rest length, plastic flow included, and its origin
           l0 = topo.spring_rest[size_t(s_old)];
+          l0_made = topo.spring_rest0[size_t(s_old)];
           k_old = topo.spring_k[size_t(s_old)];
+          if (!topo.material_springs) {
+            // The paper's mode: the moving tet takes its share of the spring's k (k over the
+            // tets holding it) to the copy, as the material mode's per-tet shares do. Stiffness
+            // belongs to the tets, as in element-based fracture (O'Brien & Hodgins, "Graphical
+            // modeling and animation of brittle fracture", SIGGRAPH 1999: a split re-assigns
+            // elements, it never duplicates them), so at the instant of a split p and q together
+            // pull exactly as p did and every other node feels what it felt: no force jump. The
+            // paper gives each copy the whole k, which doubled the stiffness of every spring in
+            // the crack plane and made the tool's force rise as the block broke.
+            k_old /= double(topo.spring_tets[size_t(s_old)]);
+            topo.spring_k[size_t(s_old)] -= k_old;
+            topo.k_shared = true;
+          }
           if (--topo.spring_tets[size_t(s_old)] == 0) {
             topo.remove_spring(s_old);
           } else if (topo.material_springs) {  // the tets still holding it keep their share
@@ -103,8 +118,10 @@ int32_t split_by(sb_world* w, int32_t p, Moves moves) {
         int32_t s_new = topo.find_spring(q, r);
         if (s_new >= 0) {
           ++topo.spring_tets[size_t(s_new)];
-        } else {  // the paper's mode: the copy has the one k; the material's is set just below
+          if (!topo.material_springs) topo.spring_k[size_t(s_new)] += k_old;  // its share joins
+        } else {  // the paper's mode: the moved tet's share; the material's is set just below
           s_new = topo.add_spring(q, r, l0, 1, k_old);
+          topo.spring_rest0[size_t(s_new)] = l0_made;
         }
         if (topo.material_springs) {
           topo.spring_k[size_t(s_new)] = topo.spring_k_of_tets(q, r);

@@ -11,7 +11,9 @@ constexpr int32_t kSplitNoCapacity = -2;  // no room reserved for another node
 // incident tets whose centroid lies strictly on the positive side move to a new node q with p's
 // position, velocity, rest position and anchor flag. For each moved tet, the springs p-r of its
 // edges lose that tet (deleted when no tet is left) and springs q-r gain it (created with the
-// same rest length when new), so springs used by both sides are duplicated. Mass: the moved
+// same rest length when new), so springs used by both sides are duplicated; each copy keeps the
+// stiffness of the tets it holds (the paper's mode: k / tets a tet; with a material, the tets'
+// shares), so the copies sum to the old spring and no force jumps at the split. Mass: the moved
 // corners' share goes to q and the rest stays with p, summing exactly to the old mass (or
 // duplicated, SB_MASS_SPLIT_DUPLICATE); equal velocities keep linear momentum. Cost is
 // O(degree of p), independent of mesh size. Returns q or a kSplit* code.

@@ -25,6 +25,7 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
   if (springs > spring_capacity) {
     spring_nodes.resize(size_t(2) * size_t(springs));
     spring_rest.resize(size_t(springs));
+    spring_rest0.resize(size_t(springs));
     spring_tets.resize(size_t(springs));
     spring_k.resize(size_t(springs));
     end_next.resize(size_t(2) * size_t(springs));
@@ -57,6 +58,7 @@ int32_t Topology::add_spring(int32_t a, int32_t b, double l0, int32_t n, double 
   spring_nodes[size_t(2 * s)] = a;
   spring_nodes[size_t(2 * s + 1)] = b;
   spring_rest[size_t(s)] = l0;
+  spring_rest0[size_t(s)] = l0;
   spring_tets[size_t(s)] = n;
   spring_k[size_t(s)] = k;
   link_end(2 * s, a);
@@ -83,6 +85,7 @@ void Topology::remove_spring(int32_t s) {
     if (end_next[size_t(to)] >= 0) end_prev[size_t(end_next[size_t(to)])] = to;
   }
   spring_rest[size_t(s)] = spring_rest[size_t(last)];
+  spring_rest0[size_t(s)] = spring_rest0[size_t(last)];
   spring_tets[size_t(s)] = spring_tets[size_t(last)];
   spring_k[size_t(s)] = spring_k[size_t(last)];
 }
@@ -178,6 +181,7 @@ void append_mesh(Topology& topo, const MeshData& mesh, const std::vector<double>
                  const SpringMaterial& material) {
   const bool from_material = material.youngs_modulus > 0;
   if (topo.tet_count == 0) topo.material_springs = from_material;
+  if (!from_material) topo.paper_k = material.spring_k;
   const int32_t node0 = topo.node_count, tet0 = topo.tet_count;
   topo.node_count += mesh.node_count();
   for (int32_t t = 0; t < mesh.tet_count(); ++t) {

@@ -41,12 +41,18 @@ struct Topology {
   std::vector<double> tet_edge_k;  // (6 x tets)
   std::vector<double> tet_k;       // (tets)
   bool material_springs = false;   // springs' k are sums of their tets' shares
+  // The paper's mode: the one k the springs were made with (a whole spring's k), and whether a
+  // split has shared a spring's k between its copies, so that springs no longer all have it
+  // (the force pass then reads spring_k).
+  double paper_k = 0;
+  bool k_shared = false;
 
   // --- springs (compact) ---
   int32_t spring_count = 0;
   int32_t spring_capacity = 0;
   std::vector<int32_t> spring_nodes;  // (2 x spring_capacity) end nodes a, b
-  std::vector<double> spring_rest;    // (spring_capacity) rest length l0
+  std::vector<double> spring_rest;    // (spring_capacity) rest length l0 (plastic flow moves it)
+  std::vector<double> spring_rest0;   // (spring_capacity) l0 when made: plastic strain's origin
   std::vector<int32_t> spring_tets;   // (spring_capacity) number of tets having this edge
   std::vector<double> spring_k;       // (spring_capacity) stiffness k of eq. 5
   // Spring end e of spring s has the id 2 s + e; doubly linked per node.
@@ -56,7 +62,8 @@ struct Topology {
   // Grows every array to the capacities (never shrinks); called only when a body is added.
   void reserve(int32_t nodes, int32_t tets, int32_t springs);
 
-  // Appends a spring a-b with rest length l0, tet count n and stiffness k; returns its index.
+  // Appends a spring a-b with rest length l0 (also its original one), tet count n and stiffness
+  // k; returns its index.
   int32_t add_spring(int32_t a, int32_t b, double l0, int32_t n, double k);
   // Removes spring s; the last spring moves into slot s.
   void remove_spring(int32_t s);

@@ -177,6 +177,26 @@ double spring_forces(SpringView springs, const double* x, double* f, double stre
   return max_len2;
 }
 
+int32_t plastic_flow(int32_t count, const int32_t* ends, const double* rest0, double* rest,
+                     const double* x, const PlasticParams& p) {
+  int32_t changed = 0;
+  for (int32_t s = 0; s < count; ++s) {
+    const int32_t a = ends[2 * s], b = ends[2 * s + 1];
+    const double dx = x[3 * a] - x[3 * b], dy = x[3 * a + 1] - x[3 * b + 1],
+                 dz = x[3 * a + 2] - x[3 * b + 2];
+    const double len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double l0 = rest[s], made = rest0[s];
+    if (!(std::fabs(len - l0) > p.yield_strain * made)) continue;
+    double next = l0 + p.fraction * (len - l0);
+    next = std::min(std::max(next, made * (1 - p.max_strain)), made * (1 + p.max_strain));
+    if (next != l0) {
+      rest[s] = next;
+      ++changed;
+    }
+  }
+  return changed;
+}
+
 void node_spring_force(const Topology& topo, const double* x, int32_t n, double out[3]) {
   out[0] = out[1] = out[2] = 0;
   for (int32_t e = topo.node_first_end[size_t(n)]; e >= 0; e = topo.end_next[size_t(e)]) {

@@ -37,6 +37,21 @@ double spring_forces(SpringView springs, const double* x, double* f, double stre
                      SplitCandidate* out, int32_t* out_count, double* scratch,
                      int32_t scratch_capacity);
 
+// Plastic flow along each spring (Mueller & Gross, "Interactive virtual materials", Graphics
+// Interface 2004: elastic strain past c_yield flows into the plastic strain at the rate
+// c_creep, which is kept within c_max), in the 1D form of a spring: where the elastic strain
+// |l - l0| / L0 exceeds yield_strain, l0 += fraction x (l - l0) (fraction = min(1, creep x dt)),
+// then l0 is clamped to L0 (1 +- max_strain). L0 is the rest length the spring was made with.
+// Returns how many rest lengths changed. Only rest lengths change: no node's mass, position or
+// velocity, and the spring forces stay equal and opposite, so momentum is untouched.
+struct PlasticParams {
+  double yield_strain;
+  double fraction;    // of the way from l0 to l in one step
+  double max_strain;  // |l0 / L0 - 1| at most
+};
+int32_t plastic_flow(int32_t count, const int32_t* ends, const double* rest0, double* rest,
+                     const double* x, const PlasticParams& p);
+
 // Net spring force on node n alone, walking its spring list (O(degree)).
 void node_spring_force(const Topology& topo, const double* x, int32_t n, double out[3]);
 

@@ -118,7 +118,8 @@ uint64_t world_state_hash(const sb_world* w) {
   mix_array(t.spring_nodes, 2 * s);
   mix_array(t.spring_rest, s);
   mix_array(t.spring_tets, s);
-  if (t.material_springs) mix_array(t.spring_k, s);  // (the paper's mode: one k, in the def)
+  // (the paper's mode: one k, in the def, until a split shares it between a spring's copies)
+  if (t.material_springs || t.k_shared) mix_array(t.spring_k, s);
   mix_array(t.end_next, 2 * s);
   mix_array(t.end_prev, 2 * s);
   mix_array(t.node_first_end, n);

@@ -240,6 +240,9 @@ class World:
     damping_alpha: alpha of eq. 2: c_i = 2 sqrt(k m_i alpha^2).
     spring_k: spring constant k of eq. 5 for every spring.
     stretch_limit: l_p of eq. 7: a spring breaks beyond l_p * rest length.
+    yield_strain, plastic_creep_rate, plastic_max_strain: plasticity (0 = off): past the yield
+        strain a spring's rest length creeps toward its length at the rate (per second), within
+        the cap (the most a rest length drifts from its first value, as a strain).
     dt: seconds per step. substeps: each step is this many substeps of dt / substeps.
     integrator: "exponential" (the paper's exact step of eq. 1 with f held constant),
         "symplectic_euler" or "implicit_euler" (linearised backward Euler, matrix-free PCG).
@@ -270,6 +273,9 @@ class World:
         youngs_modulus: float = 0.0,
         poisson_ratio: float = 0.25,
         stretch_limit: float = 1.3,
+        yield_strain: float = 0.0,
+        plastic_creep_rate: float = 10.0,
+        plastic_max_strain: float = 0.5,
         dt: float = 0.01,
         substeps: int = 1,
         integrator: Union[str, int] = "exponential",
@@ -552,6 +558,15 @@ class World:
             args.append((arr, _ptr(arr, ctypes.c_double)))
         _check(_lib.sb_world_set_state(self._w, args[0][1], args[1][1], n))
 
+    def set_rest_lengths(self, rest_lengths) -> None:
+        """Overwrites the springs' rest lengths ((S,), in the order of springs and rest_lengths),
+        e.g. to restore a snapshot after plastic flow; each must be finite and > 0."""
+        s = self.counts.springs
+        arr = np.ascontiguousarray(rest_lengths, dtype=np.float64)
+        if arr.shape != (s,):
+            raise ValueError(f"rest_lengths must have shape ({s},) (one per spring), got {arr.shape}")
+        _check(_lib.sb_world_set_rest_lengths(self._w, _ptr(arr, ctypes.c_double), s))
+
     @property
     def tets(self) -> np.ndarray:
         """(T, 4) int32: tet corner node indices."""
@@ -584,7 +599,8 @@ class World:
     @property
     def spring_stiffness(self) -> np.ndarray:
         """(S,) float64: each spring's k (eq. 5), in the springs' order: spring_k for every
-        spring in the paper's mode, from the tets sharing it when youngs_modulus is set."""
+        spring in the paper's mode (a split shares a duplicated spring's k between its copies by
+        their tets), from the tets sharing it when youngs_modulus is set."""
         return self._array(_lib.sb_world_get_spring_stiffness, self.counts.springs, np.float64)
 
     @property

@@ -24,6 +24,9 @@ class WorldDef(Structure):
         ("youngs_modulus", c_double),
         ("poisson_ratio", c_double),
         ("stretch_limit", c_double),
+        ("yield_strain", c_double),
+        ("plastic_creep_rate", c_double),
+        ("plastic_max_strain", c_double),
         ("dt", c_double),
         ("substeps", c_int32),
         ("integrator", c_int),
@@ -208,6 +211,7 @@ for _n in ("positions", "velocities", "masses", "rest_positions"):
     _sig("sb_world_get_" + _n, c_int, _p, _dp, c_int32)
 _sig("sb_world_get_anchors", c_int, _p, _u8p, c_int32)
 _sig("sb_world_set_state", c_int, _p, _dp, _dp, c_int32)
+_sig("sb_world_set_rest_lengths", c_int, _p, _dp, c_int32)
 _sig("sb_world_get_tets", c_int, _p, _ip, c_int32)
 _sig("sb_world_get_springs", c_int, _p, _ip, _dp, c_int32)
 _sig("sb_world_get_spring_stiffness", c_int, _p, _dp, c_int32)

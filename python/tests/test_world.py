@@ -300,11 +300,39 @@ def test_unstable_step_raises_and_rolls_back():
     assert np.all(np.isfinite(w.positions))
 
 
+def test_plastic_dent_stays_and_rest_lengths_restore():
+    def press(w):
+        w.add_box()
+        w.anchor_region((-1, -1, -1e-3), (1, 1, 1e-3))
+        s = w.add_tool("sphere", radius=0.02, position=(0.05, 0.05, 0.071))
+        for k in list(range(1, 31)) + list(range(30, 0, -1)):
+            s.set_pose((0.05, 0.05, 0.071 - 0.0002 * k))
+            w.step(1)
+        s.destroy()
+        w.step(300)
+        top = np.flatnonzero(np.all(np.abs(w.rest_positions - (0.05, 0.05, 0.05)) < 1e-9, axis=1))
+        return 0.05 - w.positions[top[0], 2]
+
+    assert press(softbreak.World()) < 2e-4  # elastic: it springs back (0.13 mm after 3 s)
+    w = softbreak.World(yield_strain=0.02)
+    assert 4e-3 < press(w) <= 5e-3  # 4.5 mm of the 5 mm pressed stay
+    rest = w.rest_lengths
+    w.set_rest_lengths(rest * 1.01)
+    assert np.array_equal(w.rest_lengths, rest * 1.01)
+    with pytest.raises(softbreak.Error) as e:
+        w.set_rest_lengths(np.zeros_like(rest))
+    assert "rest_lengths[0]" in e.value.message
+    with pytest.raises(softbreak.Error) as e:
+        softbreak.World(yield_strain=0.3)
+    assert "yield_strain" in e.value.message
+
+
 # --- the mirrored C layout: every field set from Python is the one C reads back ----------------
 def test_struct_layouts_round_trip_through_c():
     wd = dict(
         node_mass=0.02, density=0.0, damping_alpha=5.0, spring_k=40.0, youngs_modulus=5000.0,
-        poisson_ratio=0.3, stretch_limit=1.5,
+        poisson_ratio=0.3, stretch_limit=1.5, yield_strain=0.05, plastic_creep_rate=4.0,
+        plastic_max_strain=0.2,
         dt=0.005, substeps=2, integrator="implicit_euler", gravity=(0.1, 0.2, -9.8),
         cg_max_iterations=50, cg_tolerance=1e-6, inversion_guard=False, guard_distance=0.2,
         guard_force=2.0, fracture=False, max_splits_per_step=8, mass_split="duplicate",

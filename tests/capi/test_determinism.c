@@ -6,8 +6,8 @@
  * The values change whenever the physics does (integrator, inversion guard, contact, fracture).
  * To regenerate: run the test; on a mismatch it prints the actual values as the two lines
  * below, to paste here once the change in physics is the intended one. */
-#define EXPECTED_HASH UINT64_C(0x48c2312e58e6f31d)
-#define EXPECTED_SPLITS 382
+#define EXPECTED_HASH UINT64_C(0x852acded84ddd2df)
+#define EXPECTED_SPLITS 521
 
 #include <inttypes.h>
 #include <stdarg.h>

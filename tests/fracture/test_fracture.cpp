@@ -2,6 +2,7 @@
 // topology version and the allocation-free topology queries.
 #include "counting_alloc.hpp"  // so that a test can assert a query made no allocation
 #include "fracture/split.hpp"
+#include "physics/springs.hpp"
 #include "support.hpp"
 
 static void momentum(const sb_world* w, double p[3]) {
@@ -12,6 +13,55 @@ static void momentum(const sb_world* w, double p[3]) {
 
 // Hundreds of scripted splits of a moving free body, with steps in between: total mass is kept
 // to the last bits and every split keeps linear momentum; the topology stays valid throughout.
+// A split changes no force at the instant it happens: with both copies of a node at its place,
+// every other node feels the spring force it felt, and the two copies together feel what the
+// node did (each copy of a duplicated spring keeps its tets' share of k). The same holds for the
+// elastic energy. Checked for splits across a pressed paper block, in the paper's mode and with
+// a material; in the paper's mode the copies' k sum to the spring's.
+static void test_split_keeps_forces(void**) {
+  for (int material = 0; material < 2; ++material) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture = 0;
+    if (material) def.youngs_modulus = 4500;
+    sb_world* w = sbt::paper_world(def);
+    sbt::press_sphere(w, 60);  // 6 mm deep and drifting: every spring has some strain
+    const sb::Topology& t = w->topo;
+    int32_t checked = 0;
+    for (int32_t p = 5; p < 700; p += 23) {
+      const int32_t n = t.node_count;
+      std::vector<double> before(size_t(3 * n));
+      for (int32_t i = 0; i < n; ++i) sb::node_spring_force(t, w->pos(), i, &before[size_t(3 * i)]);
+      const double e0 = sb::elastic_energy(t, w->pos());
+      const double normal[3] = {0.3, 1, 0.2};
+      const int32_t q = sb::split_node(w, p, normal);
+      if (q < 0) continue;
+      ++checked;
+      double worst = 0, fq[3], fp[3];
+      for (int32_t i = 0; i < n; ++i) {
+        double f[3];
+        sb::node_spring_force(t, w->pos(), i, f);
+        if (i == p) {
+          sb::node_spring_force(t, w->pos(), q, fq);
+          for (int d = 0; d < 3; ++d) fp[d] = f[d] + fq[d];
+          for (int d = 0; d < 3; ++d) f[d] = fp[d];
+        }
+        for (int d = 0; d < 3; ++d)
+          worst = std::max(worst, std::fabs(f[d] - before[size_t(3 * i + d)]));
+      }
+      if (worst > 1e-12)
+        fail_msg("material %d: split of %d changed a force by %g N", material, p, worst);
+      const double e1 = sb::elastic_energy(t, w->pos());
+      if (std::fabs(e1 - e0) > 1e-12 * (1 + e0))
+        fail_msg("material %d: split of %d changed the elastic energy %.17g -> %.17g", material, p,
+                 e0, e1);
+    }
+    std::printf("material %d: %d splits, forces and energy kept\n", material, checked);
+    assert_true(checked > 10);
+    sbt::check_topology(w);
+    sb_world_destroy(w);
+  }
+}
+
 static void test_scripted_splits_conserve(void**) {
   sb_world_def def = sb_default_world_def();
   def.fracture = 0;
@@ -380,6 +430,7 @@ int main(void) {
       cmocka_unit_test(test_capacity_limit),
       cmocka_unit_test(test_topology_version),
       cmocka_unit_test(test_topology_queries_into_buffers),
+      cmocka_unit_test(test_split_keeps_forces),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

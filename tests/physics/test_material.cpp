@@ -319,17 +319,45 @@ void material_scene_implicit(void**) {
   }
 }
 
-// The paper's mode: every spring has def.spring_k, through splits and sb_world_set_def.
+// The paper's mode: every spring has def.spring_k until a split duplicates it; then its copies
+// share that k in proportion to the tets each holds (k / tets a tet), summing to def.spring_k,
+// through splits and sb_world_set_def.
 void paper_mode_unchanged(void**) {
   sb_world_def def = sb_default_world_def();
   sb_world* w = sbt::paper_world(def);
+  const sb::Topology& t = w->topo;
+  for (int32_t s = 0; s < t.spring_count; ++s) assert_true(t.spring_k[size_t(s)] == 30);
   const double normals[2][3] = {{1, 0, 0}, {0, 0.6, 0.8}};
   for (int32_t p = 0; p < 600; p += 13)
     for (const auto& n : normals) sb::split_node(w, p, n);
+  assert_true(t.k_shared);
   auto all_k = [&](double k) {
-    for (int32_t s = 0; s < w->topo.spring_count; ++s)
-      if (w->topo.spring_k[size_t(s)] != k)
-        fail_msg("spring %d: k %.17g, not %g", s, w->topo.spring_k[size_t(s)], k);
+    // The copies of one edge join the same two rest positions (a split node keeps its parent's).
+    std::map<std::vector<double>, std::pair<double, int32_t>> edges;  // k and tets summed
+    auto key = [&](int32_t s) {
+      const int32_t a = t.spring_nodes[size_t(2 * s)], b = t.spring_nodes[size_t(2 * s + 1)];
+      std::vector<double> ra(&w->rest[size_t(3 * a)], &w->rest[size_t(3 * a + 3)]);
+      std::vector<double> rb(&w->rest[size_t(3 * b)], &w->rest[size_t(3 * b + 3)]);
+      if (rb < ra) std::swap(ra, rb);
+      ra.insert(ra.end(), rb.begin(), rb.end());
+      return ra;
+    };
+    for (int32_t s = 0; s < t.spring_count; ++s) {
+      auto& e = edges[key(s)];
+      e.first += t.spring_k[size_t(s)];
+      e.second += t.spring_tets[size_t(s)];
+    }
+    int32_t shared = 0;
+    for (int32_t s = 0; s < t.spring_count; ++s) {
+      const auto& e = edges[key(s)];
+      const double expect = k * t.spring_tets[size_t(s)] / e.second;
+      shared += t.spring_k[size_t(s)] != k;
+      if (std::fabs(t.spring_k[size_t(s)] - expect) > 1e-12 * k ||
+          std::fabs(e.first - k) > 1e-12 * k)
+        fail_msg("spring %d: k %.17g, not %.17g (its edge's copies sum to %.17g, not %g)", s,
+                 t.spring_k[size_t(s)], expect, e.first, k);
+    }
+    assert_true(shared > 0);  // the splits did duplicate springs
   };
   all_k(30);
   assert_false(w->topo.material_springs);

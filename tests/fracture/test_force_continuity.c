@@ -1,0 +1,149 @@
+/* Forces continuous across topology changes: the paper's sphere (Fig. 5) and cylinder (Fig. 6)
+ * scenes scripted through the C API as server/scenes/paper-*.json run them, the tool's force
+ * read every tick with no rate limiter. When the block starts to break, a split must not make
+ * the force jump: the paper's split gave both copies of a duplicated spring its whole k, so the
+ * sphere's force rose from 1.69 to 3.24 N in three ticks as the contacts went from 9 to 20 (4x
+ * its median change a tick at once, 8.5x at worst; the cylinder 13x); copies now share the
+ * spring's k by their tets (fracture/split.cpp).
+ *
+ * Asserted over every split tick of the first breaking episode (the split ticks until the first
+ * five ticks without a split): the next tick's force change is at most twice the median change
+ * a tick while pressing (measured: sphere 1.94x over ticks 105-116, cylinder 1.20x over 108-116;
+ * before the fix 8.48x and 13.4x at the very first split); the force does not rise at the first
+ * split; and the contact count grows by no more than the nodes the last tick split (each split
+ * of a held node adds its copy) plus two. Later, while the tool tears through material that
+ * has broken into single tets, the change at split ticks reaches 7 to 9.5x the median (README,
+ * "Decisions"): not asserted here. */
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <cmocka.h>
+
+#include "softbreak/softbreak.h"
+
+#define CHECK(call) assert_int_equal((call), SB_OK)
+#define PRESS_TICKS 300 /* the tool moves down for 3 s of 0.01 s steps */
+
+typedef struct trace {
+  double force[PRESS_TICKS + 1]; /* |force| after tick k (force[0] = 0 before the first) */
+  int32_t contacts[PRESS_TICKS + 1];
+  int32_t splits[PRESS_TICKS + 1]; /* splits made by tick k's fracture stage */
+  int64_t splits_total;
+  int32_t fragments;
+} trace;
+
+/* The scene's tool goes linearly from z0 to z1 over 3 s (pose at each step's end, as the
+ * runner sets it). */
+static void run(int cylinder, trace* out) {
+  sb_world_def def = sb_default_world_def();
+  sb_world* w = NULL;
+  CHECK(sb_world_create(&def, &w));
+  sb_box_def box = sb_default_box_def();
+  CHECK(sb_world_add_box(w, &box));
+  const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
+  CHECK(sb_world_anchor_region(w, lo, hi, NULL));
+  sb_tool_def tool = sb_default_tool_def();
+  double z0 = 0.08, z1 = 0.02;
+  if (cylinder) {
+    tool.shape = SB_TOOL_CYLINDER;
+    tool.radius = 0.01, tool.half_length = 0.08;
+    tool.pose.orientation[0] = tool.pose.orientation[1] = 0.7071067811865476;
+    tool.pose.orientation[2] = tool.pose.orientation[3] = 0;
+    z0 = 0.07, z1 = 0.015;
+  }
+  tool.pose.position[0] = tool.pose.position[1] = 0.05, tool.pose.position[2] = z0;
+  int32_t id = -1;
+  CHECK(sb_tool_create(w, &tool, &id));
+  int64_t before = 0;
+  out->force[0] = 0, out->contacts[0] = 0, out->splits[0] = 0;
+  for (int k = 1; k <= PRESS_TICKS; ++k) {
+    sb_pose p = tool.pose;
+    p.position[2] = z0 + (z1 - z0) * (k * 0.01 / 3.0);
+    CHECK(sb_tool_set_pose(w, id, &p));
+    CHECK(sb_world_step(w, 1));
+    double f[3];
+    CHECK(sb_tool_get_wrench(w, id, f, NULL, &out->contacts[k]));
+    out->force[k] = sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+    sb_stats st;
+    CHECK(sb_world_get_stats(w, &st));
+    out->splits[k] = (int32_t)(st.splits_total - before);
+    before = st.splits_total;
+  }
+  out->splits_total = before;
+  CHECK(sb_world_fragment_count(w, &out->fragments));
+  sb_world_destroy(w);
+}
+
+static int by_value(const void* a, const void* b) {
+  const double x = *(const double*)a, y = *(const double*)b;
+  return (x > y) - (x < y);
+}
+
+static void check_continuity(int cylinder) {
+  trace* t = calloc(1, sizeof *t);
+  assert_non_null(t);
+  run(cylinder, t);
+  const char* name = cylinder ? "cylinder" : "sphere";
+  /* The median change a tick over the ticks the tool touches the block. */
+  double changes[PRESS_TICKS];
+  int n = 0;
+  for (int k = 2; k <= PRESS_TICKS; ++k)
+    if (t->contacts[k] > 0 || t->contacts[k - 1] > 0)
+      changes[n++] = fabs(t->force[k] - t->force[k - 1]);
+  assert_true(n > 100);
+  qsort(changes, (size_t)n, sizeof changes[0], by_value);
+  const double median = changes[n / 2];
+  /* The first breaking episode: split ticks until five ticks pass without one. */
+  int first = -1, last = -1, episode = 0;
+  double worst = 0;
+  for (int k = 1; k < PRESS_TICKS; ++k) {
+    if (!t->splits[k]) continue;
+    if (last >= 0 && k - last >= 5) break;
+    if (first < 0) first = k;
+    last = k;
+    ++episode;
+    const double change = fabs(t->force[k + 1] - t->force[k]);
+    if (change > worst) worst = change;
+    /* Contacts: a held node that splits leaves two held nodes; nothing else may add more
+     * than a couple in one tick. */
+    const int32_t grown = t->contacts[k + 1] - t->contacts[k];
+    if (grown > t->splits[k] + 2)
+      fail_msg("%s tick %d: contacts %d -> %d after %d splits", name, k + 1, t->contacts[k],
+               t->contacts[k + 1], t->splits[k]);
+  }
+  printf(
+      "%s: %lld splits, %d fragments; first split at tick %d, episode of %d split ticks to "
+      "tick %d: largest change %.4f N = %.2f x the median %.4f N; force %.3f -> %.3f N over "
+      "the next 4 ticks\n",
+      name, (long long)t->splits_total, t->fragments, first, episode, last, worst, worst / median,
+      median, t->force[first], t->force[first + 4]);
+  assert_true(first > 0 && episode >= 5);
+  assert_true(worst <= 2 * median);
+  for (int k = first + 1; k <= first + 4; ++k) assert_true(t->force[k] <= 1.02 * t->force[first]);
+  /* The scene still breaks as the paper's does: hundreds of splits, many fragments. */
+  assert_true(t->splits_total > 300);
+  assert_true(t->fragments > 10);
+  free(t);
+}
+
+static void test_sphere_force_continuous_at_splits(void** state) {
+  (void)state;
+  check_continuity(0);
+}
+
+static void test_cylinder_force_continuous_at_splits(void** state) {
+  (void)state;
+  check_continuity(1);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_sphere_force_continuous_at_splits),
+      cmocka_unit_test(test_cylinder_force_continuous_at_splits),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
