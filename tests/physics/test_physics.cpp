@@ -501,6 +501,7 @@ static void test_steps_do_not_allocate(void**) {
     // Split nodes are lighter, and an explicit step's limit shrinks with the mass: substeps.
     def.substeps = m == SB_INTEGRATOR_SYMPLECTIC_EULER ? 10 : 1;
     def.sleep_speed = m == SB_INTEGRATOR_EXPONENTIAL ? 1e-4 : 0;
+    def.yield_strain = m == SB_INTEGRATOR_SYMPLECTIC_EULER ? 0 : 0.05;  // plastic flow too
     sb_world* w = sbt::paper_world(def);
     sb_tool_def t = sb_default_tool_def();
     t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;

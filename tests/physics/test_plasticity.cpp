@@ -87,6 +87,26 @@ void dent_stays(void**) {
   }
   assert_true(dents[0] > dents[1] && dents[1] > dents[2]);
   assert_true(dents[2] > 0.001);  // 20 x what the elastic block keeps (below)
+  // With sleeping on, nodes that creep back slower than sleep_speed stop where they are, the
+  // dent's springback among them: the dent is a little deeper, as the elastic block's is.
+  double sleeping_dent[2];
+  for (int plastic = 0; plastic < 2; ++plastic) {
+    sb_world_def def = plastic_def(plastic ? 0.05 : 0);
+    def.sleep_speed = 1e-4;
+    sb_world* w = sbt::paper_world(def);
+    press_and_lift(w, 0.005, 50, 1000);
+    sb_stats st;
+    SB_CHECK(sb_world_get_stats(w, &st));
+    sleeping_dent[plastic] = dent_depth(w);
+    std::printf("yield %.2f, sleeping: dent %.3f mm, %d nodes asleep\n", plastic ? 0.05 : 0.0,
+                1e3 * sleeping_dent[plastic], st.sleeping_nodes);
+    assert_true(st.sleeping_nodes > 0);
+    sb_world_destroy(w);
+  }
+  // Measured: 0.183 mm elastic; 4.205 mm against 4.038 mm awake. The plastic flow itself is
+  // the same (the force pass's copy of the rest lengths is rebuilt whenever they move).
+  assert_true(sleeping_dent[1] >= dents[1]);
+  assert_true(sleeping_dent[1] <= dents[1] + sleeping_dent[0] + 2e-5);
 }
 
 // Without plasticity (the default) the same press leaves no dent: every node comes back to
