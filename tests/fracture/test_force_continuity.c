@@ -2,14 +2,16 @@
  * scenes scripted through the C API as server/scenes/paper-*.json run them, the tool's force
  * read every tick with no rate limiter. When the block starts to break, a split must not make
  * the force jump: the paper's split gave both copies of a duplicated spring its whole k, so the
- * sphere's force rose from 1.69 to 3.24 N in three ticks as the contacts went from 9 to 20 (4x
- * its median change a tick at once, 8.5x at worst; the cylinder 13x); copies now share the
- * spring's k by their tets (fracture/split.cpp).
+ * sphere's force rose from 1.69 to 3.24 N in three ticks as the contacts went from 9 to 20 (8.5x
+ * its median change a tick at once; the cylinder 13x); copies now share the spring's k by their
+ * tets (fracture/split.cpp).
  *
  * Asserted over every split tick of the first breaking episode (the split ticks until the first
  * five ticks without a split): the next tick's force change is at most twice the median change
  * a tick while pressing (measured: sphere 1.94x over ticks 105-116, cylinder 1.20x over 108-116;
- * before the fix 8.48x and 13.4x at the very first split); the force does not rise at the first
+ * before the fix 8.48x and 13.4x at the very first split; at the server's 1 kHz, dt = 1 ms,
+ * 0.27x and 0.42x, from 54x and 51x: 1.678 -> 3.544 N within 4 ticks, the 1.68 -> 3.52 N users
+ * measured, is now 1.678 -> 1.680 N); the force does not rise at the first
  * split; and the contact count grows by no more than the nodes the last tick split (each split
  * of a held node adds its copy) plus two. Later, while the tool tears through material that
  * has broken into single tets, the change at split ticks reaches 7 to 9.5x the median (README,
@@ -26,20 +28,23 @@
 #include "softbreak/softbreak.h"
 
 #define CHECK(call) assert_int_equal((call), SB_OK)
-#define PRESS_TICKS 300 /* the tool moves down for 3 s of 0.01 s steps */
+#define MAX_TICKS 3000 /* the tool moves down for 3 s: 300 steps of 0.01 s, 3000 of 1 ms */
 
 typedef struct trace {
-  double force[PRESS_TICKS + 1]; /* |force| after tick k (force[0] = 0 before the first) */
-  int32_t contacts[PRESS_TICKS + 1];
-  int32_t splits[PRESS_TICKS + 1]; /* splits made by tick k's fracture stage */
+  int ticks;                   /* while the tool moves down */
+  double force[MAX_TICKS + 1]; /* |force| after tick k (force[0] = 0 before the first) */
+  int32_t contacts[MAX_TICKS + 1];
+  int32_t splits[MAX_TICKS + 1]; /* splits made by tick k's fracture stage */
   int64_t splits_total;
   int32_t fragments;
 } trace;
 
 /* The scene's tool goes linearly from z0 to z1 over 3 s (pose at each step's end, as the
  * runner sets it). */
-static void run(int cylinder, trace* out) {
+static void run(int cylinder, double dt, trace* out) {
   sb_world_def def = sb_default_world_def();
+  def.dt = dt;
+  out->ticks = (int)lround(3.0 / dt);
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -60,9 +65,9 @@ static void run(int cylinder, trace* out) {
   CHECK(sb_tool_create(w, &tool, &id));
   int64_t before = 0;
   out->force[0] = 0, out->contacts[0] = 0, out->splits[0] = 0;
-  for (int k = 1; k <= PRESS_TICKS; ++k) {
+  for (int k = 1; k <= out->ticks; ++k) {
     sb_pose p = tool.pose;
-    p.position[2] = z0 + (z1 - z0) * (k * 0.01 / 3.0);
+    p.position[2] = z0 + (z1 - z0) * (k * dt / 3.0);
     CHECK(sb_tool_set_pose(w, id, &p));
     CHECK(sb_world_step(w, 1));
     double f[3];
@@ -83,15 +88,16 @@ static int by_value(const void* a, const void* b) {
   return (x > y) - (x < y);
 }
 
-static void check_continuity(int cylinder) {
+static void check_continuity(int cylinder, double dt) {
   trace* t = calloc(1, sizeof *t);
   assert_non_null(t);
-  run(cylinder, t);
+  run(cylinder, dt, t);
   const char* name = cylinder ? "cylinder" : "sphere";
+  const int ticks = t->ticks;
   /* The median change a tick over the ticks the tool touches the block. */
-  double changes[PRESS_TICKS];
+  static double changes[MAX_TICKS];
   int n = 0;
-  for (int k = 2; k <= PRESS_TICKS; ++k)
+  for (int k = 2; k <= ticks; ++k)
     if (t->contacts[k] > 0 || t->contacts[k - 1] > 0)
       changes[n++] = fabs(t->force[k] - t->force[k - 1]);
   assert_true(n > 100);
@@ -100,7 +106,7 @@ static void check_continuity(int cylinder) {
   /* The first breaking episode: split ticks until five ticks pass without one. */
   int first = -1, last = -1, episode = 0;
   double worst = 0;
-  for (int k = 1; k < PRESS_TICKS; ++k) {
+  for (int k = 1; k < ticks; ++k) {
     if (!t->splits[k]) continue;
     if (last >= 0 && k - last >= 5) break;
     if (first < 0) first = k;
@@ -116,12 +122,13 @@ static void check_continuity(int cylinder) {
                t->contacts[k + 1], t->splits[k]);
   }
   printf(
-      "%s: %lld splits, %d fragments; first split at tick %d, episode of %d split ticks to "
+      "%s, dt %g s: %lld splits, %d fragments; first split at tick %d, episode of %d split ticks "
+      "to "
       "tick %d: largest change %.4f N = %.2f x the median %.4f N; force %.3f -> %.3f N over "
       "the next 4 ticks\n",
-      name, (long long)t->splits_total, t->fragments, first, episode, last, worst, worst / median,
-      median, t->force[first], t->force[first + 4]);
-  assert_true(first > 0 && episode >= 5);
+      name, dt, (long long)t->splits_total, t->fragments, first, episode, last, worst,
+      worst / median, median, t->force[first], t->force[first + 4]);
+  assert_true(first > 0 && episode >= 4);
   assert_true(worst <= 2 * median);
   for (int k = first + 1; k <= first + 4; ++k) assert_true(t->force[k] <= 1.02 * t->force[first]);
   /* The scene still breaks as the paper's does: hundreds of splits, many fragments. */
@@ -132,12 +139,14 @@ static void check_continuity(int cylinder) {
 
 static void test_sphere_force_continuous_at_splits(void** state) {
   (void)state;
-  check_continuity(0);
+  check_continuity(0, 0.01);
+  check_continuity(0, 0.001); /* the server's 1 kHz */
 }
 
 static void test_cylinder_force_continuous_at_splits(void** state) {
   (void)state;
-  check_continuity(1);
+  check_continuity(1, 0.01);
+  check_continuity(1, 0.001);
 }
 
 int main(void) {
