@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -83,6 +84,16 @@ void inversion_guard(TetView tets, const GuardParams& g, const double* x, double
     const int32_t id = tets.ids ? tets.ids[t] : t;
     if (scratch[t] > skip_scale * g.max_height[id]) continue;
     const int32_t* n = tn + 4 * t;
+    // The same bound with the tet's own longest edge: the body's longest spring is a coarse
+    // cell's on a graded mesh, and no fine tet would pass the test above.
+    double own_len2 = 0;
+    for (const auto& e : kEdgeCorners) {
+      const double* a = x + 3 * n[e[0]];
+      const double* b = x + 3 * n[e[1]];
+      const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+      own_len2 = std::max(own_len2, dx * dx + dy * dy + dz * dz);
+    }
+    if (scratch[t] > g.rel_distance * 0.8660254037844386 * own_len2 * g.max_height[id]) continue;
     for (int face = 0; face < 4; ++face) {
       const double h = g.rest_height[4 * id + face];
       const int32_t ia = n[kFaceCorners[face][0]], ib = n[kFaceCorners[face][1]],
