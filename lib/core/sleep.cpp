@@ -1,15 +1,28 @@
 #include "core/sleep.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "contact/shapes.hpp"
+#include "physics/springs.hpp"
 #include "state/nodes.hpp"
 
 namespace sb {
 
 void sleep_wake_all(sb_world* w) {
   for (int32_t i = 0; i < w->topo.node_count; ++i) node_wake(w, i);
+  // A state set through the C API is in the current buffer only; the pass over the awake set
+  // never writes an anchored node, so both buffers must hold it (held still).
+  const bool sleeping = w->def.sleep_speed > 0;
+  double *x = w->pos(), *xo = w->x[1 - w->cur].data();
+  for (int32_t i = 0; i < w->topo.node_count; ++i) {
+    if (!w->anchored[size_t(i)]) continue;
+    for (int d = 0; d < 3; ++d) {
+      xo[3 * i + d] = x[3 * i + d];
+      if (sleeping) w->v[0][size_t(3 * i + d)] = w->v[1][size_t(3 * i + d)] = 0;
+    }
+  }
 }
 
 void sleep_refresh_active(sb_world* w) {
@@ -63,17 +76,227 @@ void sleep_refresh_active(sb_world* w) {
   w->active_tet_count = m;
 }
 
+namespace {
+
+// The other end of spring end e (2 s + side).
+inline int32_t other_end(const Topology& t, int32_t e) {
+  return t.spring_nodes[size_t(e ^ 1)];
+}
+
+// A fresh per-step pair of stamps, mark and mark + 1 (cleared once every 2^31 steps).
+uint32_t next_mark(sb_world* w) {
+  if (w->visit_mark >= UINT32_MAX - 3) {
+    for (int32_t i = 0; i < w->topo.node_count; ++i) w->visit[size_t(i)] = 0;
+    w->visit_mark = 0;
+  }
+  w->visit_mark += 2;
+  return w->visit_mark;
+}
+
+}  // namespace
+
+void sleep_find_border(sb_world* w) {
+  const Topology& t = w->topo;
+  const uint32_t mark = next_mark(w);
+  int32_t nb = 0;
+  for (int32_t k = 0; k < w->awake_count; ++k) {
+    const int32_t a = w->awake[size_t(k)];
+    for (int32_t e = t.node_first_end[size_t(a)]; e >= 0; e = t.end_next[size_t(e)]) {
+      const int32_t o = other_end(t, e);
+      if (w->asleep[size_t(o)] && w->visit[size_t(o)] != mark) {
+        w->visit[size_t(o)] = mark;
+        w->border_list[size_t(nb++)] = o;
+      }
+    }
+  }
+  w->border_count = nb;
+}
+
+namespace {
+std::atomic<double> g_awake_pass_share{kAwakePassShare};
+}  // namespace
+
+double sleep_awake_pass_share(double share) {
+  const double before = g_awake_pass_share.load(std::memory_order_relaxed);
+  if (share >= 0) g_awake_pass_share.store(share, std::memory_order_relaxed);
+  return before;
+}
+
+bool sleep_use_awake_pass(const sb_world* w) {
+  // Past this share of awake nodes the lists cost more than the springs they save: the pass
+  // over every spring and tet (bench_step's awake-fraction rows) is then the cheaper one.
+  const double share = g_awake_pass_share.load(std::memory_order_relaxed);
+  return w->def.sleep_speed > 0 && w->def.integrator != SB_INTEGRATOR_IMPLICIT_EULER &&
+         (share >= 1 || double(w->awake_count) < share * double(w->topo.node_count));
+}
+
+namespace {
+
+// The awake pass's lists, gathered again after the awake set or the topology changed
+// (O(degree of the awake and border nodes)).
+void gather_lists(sb_world* w) {
+  const Topology& t = w->topo;
+  const uint32_t mark = next_mark(w);
+  int32_t* ends = w->active_ends.data();
+  int32_t* ids = w->active_ids.data();
+  const int32_t* slot = w->awake_slot.data();
+  int32_t n = 0, nb = 0, nt = 0;
+  auto push = [&](int32_t s) {
+    ids[n] = s;
+    ends[2 * n] = t.spring_nodes[size_t(2 * s)],
+             ends[2 * n + 1] = t.spring_nodes[size_t(2 * s + 1)];
+    ++n;
+  };
+  // The awake nodes' springs (a spring between two awake nodes from its smaller end), finding
+  // the border sleepers (and the anchors next to awake nodes) on the way.
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    const int32_t a = w->awake[size_t(j)];
+    for (int32_t e = t.node_first_end[size_t(a)]; e >= 0; e = t.end_next[size_t(e)]) {
+      const int32_t o = other_end(t, e);
+      if (slot[o] >= 0) {
+        if (o > a) push(e >> 1);
+        continue;
+      }
+      push(e >> 1);
+      if (w->visit[size_t(o)] == mark) continue;
+      w->visit[size_t(o)] = mark;
+      w->touched_list[size_t(nt++)] = o;
+      if (w->asleep[size_t(o)]) w->border_list[size_t(nb++)] = o;
+    }
+  }
+  // Border sleepers keep every spring, so that their force is whole and can wake them; their
+  // springs to awake nodes are listed already, those between two borders from the smaller end.
+  // (mark: reached from an awake node, so a border sleeper if asleep; mark + 1: a deeper
+  // sleeper or an anchor reached from a border sleeper.)
+  for (int32_t j = 0; j < nb; ++j) {
+    const int32_t b = w->border_list[size_t(j)];
+    for (int32_t e = t.node_first_end[size_t(b)]; e >= 0; e = t.end_next[size_t(e)]) {
+      const int32_t o = other_end(t, e);
+      if (slot[o] >= 0) continue;
+      const uint32_t v = w->visit[size_t(o)];
+      const bool border = v == mark && w->asleep[size_t(o)];
+      if (border && o < b) continue;
+      push(e >> 1);
+      if (v != mark && v != mark + 1)
+        w->visit[size_t(o)] = mark + 1, w->touched_list[size_t(nt++)] = o;
+    }
+  }
+  w->border_count = nb;
+  w->touched_count = nt;
+  w->active_count = n;
+  // The inversion guard: the tets with an awake corner, each from its first awake corner.
+  int32_t m = 0;
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    const int32_t a = w->awake[size_t(j)];
+    for (int32_t c = t.node_first_corner[size_t(a)]; c >= 0; c = t.corner_next[size_t(c)]) {
+      const int32_t tet = c >> 2, corner = c & 3;
+      const int32_t* tn = &t.tet_nodes[size_t(4 * tet)];
+      bool first = true;
+      for (int q = 0; q < corner; ++q) first = first && w->awake_slot[size_t(tn[q])] < 0;
+      if (!first) continue;
+      for (int q = 0; q < 4; ++q) w->active_tet_nodes[size_t(4 * m + q)] = tn[q];
+      w->active_tet_ids[size_t(m)] = tet;
+      ++m;
+    }
+  }
+  w->active_tet_count = m;
+  w->active_dirty = true;  // the lists no longer hold the static (anchor) filter
+  w->gathered_awake = w->awake_version;
+  w->gathered_topology = w->topology_version;
+}
+
+}  // namespace
+
+void sleep_gather_awake(sb_world* w) {
+  if (w->gathered_awake != w->awake_version || w->gathered_topology != w->topology_version)
+    gather_lists(w);
+  // Every step: the listed springs' rest length and k from the topology (they may change
+  // without a change of topology: plasticity, a new def), and zero forces wherever the pass
+  // adds them (every corner of a listed tet is an end of a listed spring). Fracture reads the
+  // force at both ends of a spring it splits, so the touched sleepers are zeroed too.
+  const Topology& t = w->topo;
+  const int32_t* ids = w->active_ids.data();
+  double* rest = w->active_rest.data();
+  double* k = w->active_k.data();
+  for (int32_t j = 0; j < w->active_count; ++j) {
+    rest[j] = t.spring_rest[size_t(ids[j])];
+    k[j] = t.spring_k[size_t(ids[j])];
+  }
+  double* f = w->f.data();
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    double* fi = f + 3 * w->awake[size_t(j)];
+    fi[0] = fi[1] = fi[2] = 0;
+  }
+  for (int32_t j = 0; j < w->touched_count; ++j) {
+    double* fi = f + 3 * w->touched_list[size_t(j)];
+    fi[0] = fi[1] = fi[2] = 0;
+  }
+}
+
+void sleep_forget_lists(sb_world* w) {
+  w->gathered_awake = 0;
+}
+
+void sleep_wake_near_tools(sb_world* w, double sweep_limit) {
+  if (!(w->def.sleep_speed > 0) || w->sleeping == 0 || w->grid_head.empty()) return;
+  const double margin = w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
+  for (const Tool& tool : w->tools) {
+    if (!tool.alive) continue;
+    // The segment the tool's centre sweeps in the coming step (its new pose alone after a
+    // jump the contact stage does not sweep), thickened by its bounding radius and the margin.
+    const double* p1 = tool.pose.position;
+    const double* p0 = tool.pose_prev.position;
+    double seg[3], len2 = 0;
+    for (int d = 0; d < 3; ++d) seg[d] = p1[d] - p0[d], len2 += seg[d] * seg[d];
+    if (!(len2 <= sweep_limit * sweep_limit)) p0 = p1, len2 = 0;
+    for (int d = 0; d < 3; ++d) seg[d] = p1[d] - p0[d];
+    const double reach = shape_bounding_radius(tool.shape) + margin;
+    // Cell ranges of the segment's box, clamped to the grid (cells at its sides hold
+    // everything beyond them).
+    int32_t c0[3], c1[3];
+    for (int d = 0; d < 3; ++d) {
+      auto cell = [&](double u) {
+        const double c = (u - w->grid_lo[d]) * w->grid_inv_cell;
+        return c >= double(w->grid_dims[d] - 1) ? w->grid_dims[d] - 1 : c > 0 ? int32_t(c) : 0;
+      };
+      c0[d] = cell(std::min(p0[d], p1[d]) - reach);
+      c1[d] = cell(std::max(p0[d], p1[d]) + reach);
+    }
+    for (int32_t cz = c0[2]; cz <= c1[2]; ++cz)
+      for (int32_t cy = c0[1]; cy <= c1[1]; ++cy)
+        for (int32_t cx = c0[0]; cx <= c1[0]; ++cx) {
+          const int32_t cell = cx + w->grid_dims[0] * (cy + w->grid_dims[1] * cz);
+          int32_t i = w->grid_head[size_t(cell)];
+          while (i >= 0) {
+            const int32_t next = w->grid_next[size_t(i)];  // waking unlinks i
+            const double* p = w->pos() + 3 * i;
+            // distance from p to the segment p0 + u seg, u in [0, 1]
+            double u = 0, d2 = 0;
+            if (len2 > 0) {
+              for (int d = 0; d < 3; ++d) u += (p[d] - p0[d]) * seg[d];
+              u = std::min(1.0, std::max(0.0, u / len2));
+            }
+            for (int d = 0; d < 3; ++d) {
+              const double r = p[d] - p0[d] - u * seg[d];
+              d2 += r * r;
+            }
+            if (d2 <= reach * reach) node_wake(w, i);
+            i = next;
+          }
+        }
+  }
+}
+
 void sleep_stage(sb_world* w) {
   const double thr = w->def.sleep_speed;
   if (!(thr > 0)) return;
-  const Topology& topo = w->topo;
-  const int32_t n = topo.node_count;
   const double* x = w->pos();
   const double tau = w->def.sleep_time;
   const int32_t quiet_steps = int32_t(std::min(2e9, std::ceil(tau / w->def.dt)));
   const double margin = w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
   // A node is near a tool when it is within the tool's bounds plus the margin plus the tool's
-  // last motion (so a moving tool reaches no sleeping node before the next check).
+  // last motion: it stays awake (sleepers a tool comes near are woken before the step that
+  // brings it, sleep_wake_near_tools).
   auto near_tool = [&](const double* p) {
     for (const Tool& t : w->tools) {
       if (!t.alive) continue;
@@ -90,26 +313,52 @@ void sleep_stage(sb_world* w) {
   // The speed the node's force would give it from rest within the quiet period tau,
   // tau f / (m + tau c) (the damped response over tau, near f / c when damping dominates). It
   // and the quiet period are times, not steps, so sleeping means the same at any dt.
-  auto speed_gain2 = [&](int32_t i) {
+  auto gain2_of = [&](int32_t i, const double* f) {
     const double m = w->mass[size_t(i)];
     double f2 = 0;
     for (int k = 0; k < 3; ++k) {
-      const double fk = w->f[size_t(3 * i + k)] + m * w->def.gravity[k];
+      const double fk = f[k] + m * w->def.gravity[k];
       f2 += fk * fk;
     }
     const double g = tau / (m + tau * w->damping[size_t(i)]);
     return f2 * g * g;
   };
+  auto speed_gain2 = [&](int32_t i) { return gain2_of(i, &w->f[size_t(3 * i)]); };
   const double thr2 = thr * thr;
-  double* v = w->vel();
-  for (int32_t i = 0; i < n; ++i) {
-    if (w->anchored[size_t(i)]) continue;
-    const double* p = x + 3 * i;
-    if (w->asleep[size_t(i)]) {
-      // Only border sleepers have their whole force; the others cannot be pushed yet.
-      if (near_tool(p) || (w->border[size_t(i)] && speed_gain2(i) >= thr2)) node_wake(w, i);
-      continue;
+  // The border sleepers of this step's force pass have their whole force: a push wakes them.
+  // (Judged first: a node falling asleep below has no whole force yet.)
+  const int32_t judged = w->awake_count;
+  if (!w->awake_pass) sleep_find_border(w);
+  for (int32_t j = 0; j < w->border_count; ++j) {
+    const int32_t b = w->border_list[size_t(j)];
+    if (w->asleep[size_t(b)] && speed_gain2(b) >= thr2) node_wake(w, b);
+  }
+  // That force is the one at the step's start. A sleeper next to a node that moved faster than
+  // sleep_speed in the step is judged again by its spring force now, so that a push wakes it
+  // for the next step (not one later): O(degree) per moving node, nothing for still ones.
+  const Topology& topo = w->topo;
+  const double* xp = w->x[1 - w->cur].data();
+  const double moved2 = thr * thr * (w->def.dt / w->def.substeps) * (w->def.dt / w->def.substeps);
+  for (int32_t j = 0; j < judged; ++j) {
+    const int32_t a = w->awake[size_t(j)];
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k)
+      d2 += (x[3 * a + k] - xp[3 * a + k]) * (x[3 * a + k] - xp[3 * a + k]);
+    if (!(d2 > moved2)) continue;
+    for (int32_t e = topo.node_first_end[size_t(a)]; e >= 0; e = topo.end_next[size_t(e)]) {
+      const int32_t o = topo.spring_nodes[size_t(e ^ 1)];
+      if (!w->asleep[size_t(o)]) continue;
+      double f[3];
+      node_spring_force(topo, x, o, f);
+      if (gain2_of(o, f) >= thr2) node_wake(w, o);
     }
+  }
+  // The nodes awake before those wakes, from the end: one falling asleep swaps the last
+  // (judged already, or just woken and left for the next step) into its slot.
+  const double* v = w->vel();
+  for (int32_t j = judged - 1; j >= 0; --j) {
+    const int32_t i = w->awake[size_t(j)];
+    const double* p = x + 3 * i;
     const double* vi = v + 3 * i;
     const double v2 = vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2];
     if (!(v2 < thr2 && speed_gain2(i) < thr2) || near_tool(p)) {

@@ -16,7 +16,33 @@ void sleep_stage(sb_world* w);
 // or the topology changed).
 void sleep_refresh_active(sb_world* w);
 
-// Wakes one node / every node (their quiet counts restart).
+// Wakes every node (their quiet counts restart).
 void sleep_wake_all(sb_world* w);
+
+// Sleeping on (def.sleep_speed > 0), the step runs over the awake set (state/world.hpp's awake
+// list, kept in O(1) a change) when it is under this share of the nodes, and over every node
+// otherwise (bench_step's awake-fraction rows show where the lists stop paying).
+constexpr double kAwakePassShare = 0.5;
+bool sleep_use_awake_pass(const sb_world* w);
+// Benchmarks and tests set the share (process-wide; 0: never the awake pass, 1: always when
+// sleeping); a negative share only reads it. Returns the share before the call.
+double sleep_awake_pass_share(double share);
+
+// The force pass's lists for the awake set, into the world's active_* arrays: every spring
+// with an awake end, every spring of a border sleeper (asleep next to an awake node, found
+// here: border_list), every tet with an awake corner; zeroes the forces those add to.
+// O(degree of the awake and border nodes), nothing over the mesh.
+// The lists are kept while neither the awake set nor the topology changes (then each step
+// re-reads rest lengths and k by index and zeroes the forces of the listed nodes).
+void sleep_gather_awake(sb_world* w);
+// Another pass wrote the world's active_* arrays: the next awake pass gathers again.
+void sleep_forget_lists(sb_world* w);
+// The border sleepers alone (for a step that ran the pass over every node).
+void sleep_find_border(sb_world* w);
+
+// Before a step: wakes the sleepers within a tool's bounding radius plus sleep_margin of the
+// path its centre sweeps in the step (not swept past `sweep_limit`: its new pose alone), found
+// through the sleepers' grid: O(cells and sleepers the tool reaches).
+void sleep_wake_near_tools(sb_world* w, double sweep_limit);
 
 }  // namespace sb

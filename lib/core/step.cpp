@@ -37,7 +37,8 @@ bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
   double* spring_scratch = w->scratch.take<double>(3 * size_t(topo.spring_capacity));
   double* tet_scratch = w->scratch.take<double>(size_t(topo.tet_count));
   if (!spring_scratch || !tet_scratch) return false;
-  std::memset(w->f.data(), 0, sizeof(double) * size_t(3 * topo.node_count));
+  // (the pass over the awake set zeroed what it adds to when it gathered its lists)
+  if (!w->awake_pass) std::memset(w->f.data(), 0, sizeof(double) * size_t(3 * topo.node_count));
   // With sleeping nodes, springs between two of them are skipped (their force moves nothing).
   SpringView springs = w->active_count >= 0 ? SpringView{w->active_count, w->active_ends.data(),
                                                          w->active_rest.data(), w->active_k.data()}
@@ -86,6 +87,12 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
     if (!solve.converged) w->warn(SB_WARN_CG_NOT_CONVERGED);
     return true;
   }
+  if (w->awake_pass) {
+    *sums =
+        integrate_explicit_list(w->def.integrator, w->awake.data(), w->awake_count, w->coef.data(),
+                                w->mass.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1);
+    return true;
+  }
   *sums = integrate_explicit(w->def.integrator, topo.node_count, w->coef.data(), w->mass.data(),
                              w->fixed.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1);
   return true;
@@ -105,7 +112,23 @@ sb_status world_step(sb_world* w) {
   const int32_t S = w->def.substeps;
   const double h = w->def.dt / S;
   if (w->coef_h != h) world_refresh_constants(w);
-  sleep_refresh_active(w);
+  if (w->def.sleep_speed > 0) {
+    // Sleeping: first wake what the tools may reach in this step, then run over the awake set
+    // (or over every node when most are awake: sleep_use_awake_pass).
+    sleep_wake_near_tools(w, kMaxSweep * w->body_diagonal);
+    w->awake_pass = sleep_use_awake_pass(w);
+    if (w->awake_pass) {
+      sleep_gather_awake(w);
+    } else {
+      w->active_count = -1;
+      w->active_dirty = true;
+      sleep_forget_lists(w);
+    }
+  } else {
+    w->awake_pass = false;
+    sleep_forget_lists(w);
+    sleep_refresh_active(w);
+  }
   const int32_t pass_springs = w->active_count >= 0 ? w->active_count : w->topo.spring_count;
   const size_t n3 = size_t(3 * w->topo.node_count);
   const ScratchScope scope(w->scratch);  // the step gives back all it took, however it ends

@@ -68,8 +68,8 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
 
 // Bytes of the per-node, per-spring and per-tet buffers world_add_mesh sizes (a lower bound).
 double world_bytes_needed(int64_t nodes, int64_t springs, int64_t tets) {
-  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 5 + 5;  // state, lists, flags
-  const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 2 + 8 + 8;   // topology, active list
+  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 5;    // state, lists, flags
+  const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 2 + 8 + 8 + 4;  // topology, active list
   // corners, masses, rest heights, shares of k, contact marks, fragment queries
   const double per_tet = 4 * 4 * 4 + 8 * 4 + 8 * 5 + 8 * 7 + 4 + 4 + 4;
   return per_node * double(nodes) + per_spring * double(springs) + per_tet * double(tets) +
@@ -150,6 +150,13 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->fixed.resize(size_t(node_cap), 0);
     w->quiet.resize(size_t(node_cap), 0);
     w->border.resize(size_t(node_cap), 0);
+    w->awake.resize(size_t(node_cap), 0);
+    w->awake_slot.resize(size_t(node_cap), -1);
+    w->border_list.resize(size_t(node_cap), 0);
+    w->visit.resize(size_t(node_cap), 0);
+    w->touched_list.resize(size_t(node_cap), 0);
+    w->active_ids.resize(size_t(spring_cap), 0);
+    for (auto* a : {&w->grid_next, &w->grid_prev, &w->grid_cell}) a->resize(size_t(node_cap), -1);
     w->active_ends.resize(size_t(2) * size_t(spring_cap), 0);
     w->active_rest.resize(size_t(spring_cap), 0.0);
     w->active_k.resize(size_t(spring_cap), 0.0);
@@ -203,6 +210,12 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->body_diagonal =
         std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
                   (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    // The sleepers' grid: cells of two median edges (a tool's query then visits a few cells per
+    // cell of the body it reaches), coarser if that would make more than 2^18 cells.
+    const double box_volume = std::max(hi[0] - lo[0], w->median_edge) *
+                              std::max(hi[1] - lo[1], w->median_edge) *
+                              std::max(hi[2] - lo[2], w->median_edge);
+    grid_reset(w, lo, hi, std::max(2 * w->median_edge, std::cbrt(box_volume / double(1 << 18))));
   } catch (const std::exception& e) {
     // Undo the partial append: the new nodes' lists and the new tets and springs go.
     // (reserve may have thrown between the two resizes: each list by its own size)
@@ -210,6 +223,12 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
       topo.node_first_corner[i] = -1;
     for (size_t i = size_t(n0); i < topo.node_first_end.size(); ++i) topo.node_first_end[i] = -1;
     topo.node_count = n0;
+    for (int32_t k = w->awake_count - 1; k >= 0; --k)  // the new nodes leave the awake list
+      if (w->awake[size_t(k)] >= n0) {
+        w->awake_slot[size_t(w->awake[size_t(k)])] = -1;
+        const int32_t last = w->awake[size_t(--w->awake_count)];
+        if (k < w->awake_count) w->awake[size_t(k)] = last, w->awake_slot[size_t(last)] = k;
+      }
     topo.tet_count = t0;
     topo.tet_nodes.resize(size_t(4 * t0));
     topo.corner_next.resize(size_t(4 * t0));

@@ -31,6 +31,33 @@ void node_coefficients(sb_integrator method, double m, double c, double h, doubl
   out[3] = h * h * psi / m;
 }
 
+namespace {
+// One free node of an explicit method (the same arithmetic for the pass over every node and
+// the one over a list, so that both give the same node the same bits).
+inline void explicit_node(bool symplectic, int32_t i, const double* c, double m, const double g[3],
+                          const double* x0, const double* v0, const double* f, double* x1,
+                          double* v1, StepSums& sums) {
+  double vv = 0;
+  for (int d = 0; d < 3; ++d) {
+    const double ft = f[3 * i + d] + m * g[d];
+    const double v = v0[3 * i + d];
+    double xn, vn;
+    if (symplectic) {
+      vn = c[0] * v + c[1] * ft;
+      xn = x0[3 * i + d] + c[2] * vn;
+    } else {
+      vn = c[0] * v + c[2] * ft;
+      xn = x0[3 * i + d] + c[1] * v + c[3] * ft;
+    }
+    x1[3 * i + d] = xn;
+    v1[3 * i + d] = vn;
+    vv += vn * vn;
+    sums.checksum += xn + vn;
+  }
+  sums.kinetic += 0.5 * m * vv;
+}
+}  // namespace
+
 StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* coef,
                             const double* mass, const uint8_t* anchored, const double g[3],
                             const double* x0, const double* v0, const double* f, double* x1,
@@ -38,7 +65,6 @@ StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* c
   StepSums sums;
   const bool symplectic = method == SB_INTEGRATOR_SYMPLECTIC_EULER;
   for (int32_t i = 0; i < nodes; ++i) {
-    const double* c = coef + kCoefPerNode * i;
     if (anchored[i]) {
       for (int d = 0; d < 3; ++d) {
         x1[3 * i + d] = x0[3 * i + d];
@@ -47,25 +73,20 @@ StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* c
       }
       continue;
     }
-    const double m = mass[i];
-    double vv = 0;
-    for (int d = 0; d < 3; ++d) {
-      const double ft = f[3 * i + d] + m * g[d];
-      const double v = v0[3 * i + d];
-      double xn, vn;
-      if (symplectic) {
-        vn = c[0] * v + c[1] * ft;
-        xn = x0[3 * i + d] + c[2] * vn;
-      } else {
-        vn = c[0] * v + c[2] * ft;
-        xn = x0[3 * i + d] + c[1] * v + c[3] * ft;
-      }
-      x1[3 * i + d] = xn;
-      v1[3 * i + d] = vn;
-      vv += vn * vn;
-      sums.checksum += xn + vn;
-    }
-    sums.kinetic += 0.5 * m * vv;
+    explicit_node(symplectic, i, coef + kCoefPerNode * i, mass[i], g, x0, v0, f, x1, v1, sums);
+  }
+  return sums;
+}
+
+StepSums integrate_explicit_list(sb_integrator method, const int32_t* list, int32_t count,
+                                 const double* coef, const double* mass, const double g[3],
+                                 const double* x0, const double* v0, const double* f, double* x1,
+                                 double* v1) {
+  StepSums sums;
+  const bool symplectic = method == SB_INTEGRATOR_SYMPLECTIC_EULER;
+  for (int32_t j = 0; j < count; ++j) {
+    const int32_t i = list[j];
+    explicit_node(symplectic, i, coef + kCoefPerNode * i, mass[i], g, x0, v0, f, x1, v1, sums);
   }
   return sums;
 }

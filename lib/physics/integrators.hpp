@@ -29,6 +29,12 @@ StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* c
                             const double* mass, const uint8_t* anchored, const double g[3],
                             const double* x0, const double* v0, const double* f, double* x1,
                             double* v1);
+// The same over the count free nodes listed (the awake set); nodes not listed are not read or
+// written, so both buffers must already hold them (held still).
+StepSums integrate_explicit_list(sb_integrator method, const int32_t* list, int32_t count,
+                                 const double* coef, const double* mass, const double g[3],
+                                 const double* x0, const double* v0, const double* f, double* x1,
+                                 double* v1);
 
 // Linearised backward Euler (Baraff & Witkin 1998):
 //   (M + h C + h^2 K) dv = h (f + M g - C v0 - h K v0),  v1 = v0 + dv,  x1 = x0 + h v1,

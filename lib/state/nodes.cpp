@@ -1,5 +1,6 @@
 #include "state/nodes.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "physics/integrators.hpp"
@@ -14,6 +15,54 @@ void hold_still(sb_world* w, int32_t i) {
     for (int k = 0; k < 3; ++k) buf[size_t(3 * i + k)] = 0;
 }
 
+// Both state buffers hold node i's position: a node that is not integrated (anchored or
+// asleep) is skipped by the awake-set integrator, which then never writes the other buffer.
+void sync_buffers(sb_world* w, int32_t i) {
+  const double* from = w->x[w->cur].data() + 3 * i;
+  double* to = w->x[1 - w->cur].data() + 3 * i;
+  for (int k = 0; k < 3; ++k) to[k] = from[k];
+}
+
+// Membership of the awake list follows the flags (O(1): swap-remove with the slot index).
+void awake_update(sb_world* w, int32_t i) {
+  const size_t n = size_t(i);
+  const bool awake = !w->fixed[n];
+  int32_t& slot = w->awake_slot[n];
+  if (awake && slot < 0) {
+    slot = w->awake_count;
+    w->awake[size_t(w->awake_count++)] = i;
+  } else if (!awake && slot >= 0) {
+    const int32_t last = w->awake[size_t(--w->awake_count)];
+    w->awake[size_t(slot)] = last;
+    w->awake_slot[size_t(last)] = slot;
+    slot = -1;
+  }
+}
+
+// Membership of the sleepers' grid follows asleep (O(1): doubly linked per cell).
+void grid_update(sb_world* w, int32_t i) {
+  if (w->grid_head.empty()) return;
+  const size_t n = size_t(i);
+  const bool in = w->grid_cell[n] >= 0;
+  if (w->asleep[n] && !in) {
+    const int32_t c = grid_cell_of(w, w->pos() + 3 * i);
+    w->grid_cell[n] = c;
+    w->grid_prev[n] = -1;
+    w->grid_next[n] = w->grid_head[size_t(c)];
+    if (w->grid_next[n] >= 0) w->grid_prev[size_t(w->grid_next[n])] = i;
+    w->grid_head[size_t(c)] = i;
+  } else if (!w->asleep[n] && in) {
+    const int32_t prev = w->grid_prev[n], next = w->grid_next[n];
+    if (prev >= 0) {
+      w->grid_next[size_t(prev)] = next;
+    } else {
+      w->grid_head[size_t(w->grid_cell[n])] = next;
+    }
+    if (next >= 0) w->grid_prev[size_t(next)] = prev;
+    w->grid_cell[n] = -1;
+  }
+}
+
 // The only writer of anchored, asleep and fixed.
 void set_flags(sb_world* w, int32_t i, bool anchored, bool asleep) {
   const size_t n = size_t(i);
@@ -22,6 +71,9 @@ void set_flags(sb_world* w, int32_t i, bool anchored, bool asleep) {
   w->asleep[n] = uint8_t(asleep);
   w->fixed[n] = uint8_t(anchored || asleep);
   w->sleeping += int32_t(asleep) - int32_t(was_asleep);
+  awake_update(w, i);
+  grid_update(w, i);
+  if (w->fixed[n] != was_fixed || w->asleep[n] != was_asleep) ++w->awake_version;
   if (asleep && !was_asleep && !anchored) {
     ++w->asleep_pending;  // falling asleep may wait for the next batch rebuild of the lists
   } else if (bool(w->fixed[n]) != was_fixed || asleep != was_asleep) {
@@ -35,13 +87,14 @@ void node_set_anchored(sb_world* w, int32_t i, bool anchored) {
   w->quiet[size_t(i)] = 0;
   set_flags(w, i, anchored, false);
   w->active_dirty = true;
-  if (anchored) hold_still(w, i);
+  if (anchored) hold_still(w, i), sync_buffers(w, i);
 }
 
 void node_fall_asleep(sb_world* w, int32_t i) {
   w->quiet[size_t(i)] = 0;
   set_flags(w, i, w->anchored[size_t(i)], true);
   hold_still(w, i);
+  sync_buffers(w, i);
 }
 
 void node_wake(sb_world* w, int32_t i) {
@@ -56,6 +109,36 @@ void node_init(sb_world* w, int32_t i, bool anchored) {
   w->fixed[n] = uint8_t(anchored);
   w->quiet[n] = 0;
   w->active_dirty = true;
+  w->awake_slot[n] = -1;
+  w->grid_cell[n] = -1;
+  awake_update(w, i);
+  ++w->awake_version;
+}
+
+int32_t grid_cell_of(const sb_world* w, const double* p) {
+  int32_t c[3];
+  for (int d = 0; d < 3; ++d) {
+    const double u = (p[d] - w->grid_lo[d]) * w->grid_inv_cell;
+    // clamped: a node outside the box is binned at its side (NaN goes to cell 0)
+    c[d] = u >= double(w->grid_dims[d] - 1) ? w->grid_dims[d] - 1 : u > 0 ? int32_t(u) : 0;
+  }
+  return c[0] + w->grid_dims[0] * (c[1] + w->grid_dims[1] * c[2]);
+}
+
+void grid_reset(sb_world* w, const double lo[3], const double hi[3], double cell) {
+  int64_t cells = 1;
+  for (int d = 0; d < 3; ++d) {
+    w->grid_lo[d] = lo[d];
+    const double span = hi[d] - lo[d];
+    w->grid_dims[d] = std::max<int32_t>(1, int32_t(std::min(1024.0, std::ceil(span / cell))));
+    cells *= w->grid_dims[d];
+  }
+  w->grid_inv_cell = 1.0 / cell;
+  w->grid_head.assign(size_t(cells), -1);  // may allocate: only when a body is added
+  for (int32_t i = 0; i < w->topo.node_count; ++i) {
+    w->grid_cell[size_t(i)] = -1;
+    grid_update(w, i);
+  }
 }
 
 void node_refresh_coefficients(sb_world* w, int32_t i) {

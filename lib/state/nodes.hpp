@@ -20,6 +20,12 @@ void node_wake(sb_world* w, int32_t i);
 // awake, not quiet.
 void node_init(sb_world* w, int32_t i, bool anchored);
 
+// The sleepers' grid (state/world.hpp): the cell holding position p (clamped to the grid), and
+// a new grid of cells of size `cell` over the box lo..hi, every sleeper binned again. May
+// allocate; called only when a body is added.
+int32_t grid_cell_of(const sb_world* w, const double* p);
+void grid_reset(sb_world* w, const double lo[3], const double hi[3], double cell);
+
 // Damping c_i of eq. 2 and the integrator's coefficients of node i, from its mass.
 void node_refresh_coefficients(sb_world* w, int32_t i);
 

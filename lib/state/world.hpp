@@ -72,7 +72,36 @@ struct sb_world {
   std::vector<int32_t> active_tet_ids;    // (tets) their tet indices
   int32_t active_tet_count = 0;
   bool active_dirty = true;
-  int32_t asleep_pending = 0;   // nodes asleep since the lists were built
+  int32_t asleep_pending = 0;  // nodes asleep since the lists were built
+  // Sleeping on: the awake nodes (neither anchored nor asleep), kept by state/nodes.cpp in O(1)
+  // a change (swap-remove, as Box2D's awake island list), so a step can walk them alone.
+  std::vector<int32_t> awake;       // (node_capacity) the awake nodes, in no particular order
+  std::vector<int32_t> awake_slot;  // (node_capacity) a node's index in awake, -1 if not awake
+  int32_t awake_count = 0;
+  // Per step: the sleepers next to an awake node (the force pass computes all their springs,
+  // so their force is whole and can wake them), found by walking the awake nodes' springs.
+  std::vector<int32_t> border_list;  // (node_capacity)
+  int32_t border_count = 0;          // (the awake pass lists them at the head of touched_list)
+  std::vector<uint32_t> visit;       // (node_capacity) stamps of the lists' last gathering
+  uint32_t visit_mark = 0;
+  // The awake pass's lists (active_*) stay valid while neither the awake set nor the topology
+  // changes; each step then only re-reads the listed springs' rest lengths and k by index and
+  // zeroes the forces of the nodes they touch (awake ones, then touched_list: the border
+  // sleepers first, then the deeper sleepers and anchors a listed spring reaches).
+  std::vector<int32_t> active_ids;    // (spring_capacity) topology index of each listed spring
+  std::vector<int32_t> touched_list;  // (node_capacity)
+  int32_t touched_count = 0;
+  uint64_t awake_version = 1;  // bumped by every change of a node's flags (state/nodes.cpp)
+  uint64_t gathered_awake = 0, gathered_topology = 0;  // versions the lists were gathered at
+  // Sleepers binned by position in a uniform grid over the bodies' box (clamped at its sides,
+  // so any position has a cell): a tool finds the sleepers it may reach without a pass over
+  // the mesh. Doubly linked per cell; updated when a node falls asleep or wakes.
+  std::vector<int32_t> grid_head;                        // (cells) first sleeper of each cell, -1
+  std::vector<int32_t> grid_next, grid_prev, grid_cell;  // (node_capacity)
+  double grid_lo[3] = {0, 0, 0};
+  double grid_inv_cell = 0;  // 1 / cell size
+  int32_t grid_dims[3] = {0, 0, 0};
+  bool awake_pass = false;      // whether the last force pass ran over the awake set
   std::vector<double> damping;  // (node_capacity) c_i of eq. 2
   // Per-node integration coefficients for the current substep (see physics/integrators.hpp);
   // recomputed when a mass or dt changes. (4 x node_capacity)

@@ -1,6 +1,8 @@
 # Benchmarks: programs that print and save their numbers (CSV); never run as tests.
 add_executable(bench_step bench_step.cpp)
 target_link_libraries(bench_step PRIVATE softbreak_static softbreak_warnings)
+# the awake-fraction sweep picks the pass (core/sleep.hpp), as the tests switch the SIMD pass
+target_include_directories(bench_step PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 
 # Accuracy against cost, stability limits, indentation against Hertz. They use the
 # public API only; tests/bench/run_all_charts.sh runs them and draws the charts.

@@ -1,7 +1,10 @@
 // Step cost benchmark (not a test): microseconds per step for the paper scene (sphere in
 // contact, fracture on) and for larger boxes, medians over repeated runs, with a plain spring
 // loop measured in the same run as a baseline against machine noise. Writes CSV.
-//   bench_step [out.csv] [repeats]
+//   bench_step [out.csv] [repeats] [awake.csv]
+// The awake-fraction sweep (cost per step against the share of nodes awake, for the paper block
+// and the 40x40x20 press, with the step over the awake set and over every node) goes to
+// awake.csv (default: bench_step_awake.csv beside out.csv).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +14,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
+#include "core/sleep.hpp"  // sleep_awake_pass_share: which pass the sweep measures
 #include "softbreak/softbreak.h"
 
 namespace {
@@ -36,6 +40,7 @@ struct Case {
   bool fracture;
   sb_integrator integrator;
   double sleep_speed;  // 0: no sleeping
+  int warmup = 120;    // steps before measuring (the press reaches its depth at 100)
 };
 
 // A world with the box anchored at its bottom; the sphere (if any) pressed to a fixed depth,
@@ -60,7 +65,7 @@ sb_world* make_world(const Case& c, int32_t* tool) {
     t.pose.position[0] = cx, t.pose.position[1] = cy, t.pose.position[2] = top + 0.03;
     check(sb_tool_create(w, &t, tool));
     // Press in over 100 steps to 1.5 cm below the top, then hold.
-    for (int k = 1; k <= 120; ++k) {
+    for (int k = 1; k <= c.warmup; ++k) {
       sb_pose p = t.pose;
       p.position[2] = top + 0.02 - 0.015 * std::min(1.0, k / 100.0);
       check(sb_tool_set_pose(w, *tool, &p));
@@ -136,6 +141,109 @@ void bench_splits(FILE* csv) {
   }
 }
 
+// The cost a split adds with sleeping on and off: a body at rest (asleep, with sleeping on), a
+// scripted split of an interior node followed by a step, against a step without a split just
+// before it (the marginal cost of the split and of what it wakes or rebuilds). Medians of the
+// pairwise differences.
+void bench_split_sleeping(FILE* csv) {
+  std::printf("\n%-12s %10s %14s %14s %10s\n", "box", "sleeping", "step us", "split+step us",
+              "split us");
+  std::fprintf(csv, "\nbox,sleep_speed,step_us_median,split_and_step_us_median,split_us_median\n");
+  for (int n : {10, 40}) {
+    for (double sleep : {0.0, 1e-3}) {
+      sb_world_def def = sb_default_world_def();
+      def.fracture = 0;
+      def.sleep_speed = sleep;
+      sb_world* w;
+      check(sb_world_create(&def, &w));
+      sb_box_def box = sb_default_box_def();
+      box.cells[0] = box.cells[1] = n, box.cells[2] = n / 2;
+      check(sb_world_add_box(w, &box));
+      const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
+      check(sb_world_anchor_region(w, lo, hi, nullptr));
+      check(sb_world_step(w, 30));  // settled (and asleep, with sleeping on)
+      uint64_t seed = 777;
+      auto next = [&] {
+        seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
+        return seed;
+      };
+      std::vector<double> plain, split, diff;
+      for (int k = 0; k < 300; ++k) {
+        auto a = Clock::now();
+        check(sb_world_step(w, 1));
+        const double t0 = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
+        const int i = 1 + int(next() % uint64_t(n - 1)), j = 1 + int(next() % uint64_t(n - 1)),
+                  l = 1 + int(next() % uint64_t(n / 2 - 1));
+        const int32_t node = i + (n + 1) * (j + (n + 1) * l);
+        const double normal[3] = {double(next() % 1000) - 500, double(next() % 1000) - 500,
+                                  double(next() % 1000) - 500};
+        a = Clock::now();
+        const sb_status st = sb_world_split_node(w, node, normal, nullptr);
+        check(sb_world_step(w, 1));
+        const double t1 = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
+        if (st != SB_OK) continue;
+        plain.push_back(t0), split.push_back(t1), diff.push_back(t1 - t0);
+        // Let it settle between splits (and fall asleep again with sleeping on).
+        check(sb_world_step(w, 15));
+      }
+      const double p = median(plain), s = median(split), d = median(diff);
+      std::printf(
+          "%-12s %10g %14.2f %14.2f %10.2f\n",
+          (std::to_string(n) + "x" + std::to_string(n) + "x" + std::to_string(n / 2)).c_str(),
+          sleep, p, s, d);
+      std::fprintf(csv, "%dx%dx%d,%g,%.3f,%.3f,%.3f\n", n, n, n / 2, sleep, p, s, d);
+      sb_world_destroy(w);
+    }
+  }
+}
+
+// Cost per step against the share of nodes awake: the paper block and the 40x40x20 press with
+// sleep_speed from 0 (all awake) up, each with the step over the awake set (share 1) and over
+// every node (share 0), medians over repeats.
+void bench_awake_sweep(FILE* csv, int repeats) {
+  std::printf("\n%-24s %10s %10s %10s %10s\n", "scene", "sleep", "pass", "awake", "us/step");
+  std::fprintf(csv, "scene,sleep_speed,pass,awake_fraction,us_per_step_median\n");
+  const double before = sb::sleep_awake_pass_share(-1);
+  for (int big = 0; big < 2; ++big) {
+    for (double sleep : {0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}) {
+      for (int pass = 0; pass < (sleep > 0 ? 2 : 1); ++pass) {
+        sb::sleep_awake_pass_share(pass == 0 ? 1.0 : 0.0);
+        const Case c = big ? Case{"40x40x20 press",          40,    40, 20, true, true,
+                                  SB_INTEGRATOR_EXPONENTIAL, sleep, 200}
+                           : Case{"paper 10x10x5 sphere",    10,   10, 5, true, true,
+                                  SB_INTEGRATOR_EXPONENTIAL, sleep};
+        std::vector<double> per_step, awake;
+        for (int r = 0; r < repeats; ++r) {
+          int32_t tool;
+          sb_world* w = make_world(c, &tool);
+          const int steps = big ? 100 : 1000;
+          std::vector<double> t;
+          double asleep = 0;
+          for (int k = 0; k < steps; ++k) {
+            const auto a = Clock::now();
+            check(sb_world_step(w, 1));
+            t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+            sb_stats st;
+            check(sb_world_get_stats(w, &st));
+            asleep += st.sleeping_nodes;
+          }
+          sb_counts cn;
+          check(sb_world_get_counts(w, &cn));
+          awake.push_back(1.0 - asleep / steps / cn.nodes);
+          per_step.push_back(median(t));
+          sb_world_destroy(w);
+        }
+        const char* name = sleep == 0 ? "off" : pass == 0 ? "awake set" : "every node";
+        std::printf("%-24s %10g %10s %10.4f %10.2f\n", c.name.c_str(), sleep, name, median(awake),
+                    median(per_step));
+        std::fprintf(csv, "\"%s\",%g,%s,%.5f,%.3f\n", c.name.c_str(), sleep, name, median(awake),
+                     median(per_step));
+      }
+    }
+  }
+  sb::sleep_awake_pass_share(before);
+}
+
 int main(int argc, char** argv) {
   const char* out_path = argc > 1 ? argv[1] : "bench_step.csv";
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 5;
@@ -151,6 +259,12 @@ int main(int argc, char** argv) {
       {"40x40x20, sphere, fracture", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
       {"40x40x20, sphere, fracture, sleeping", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL,
        1e-4},
+      // The press of issue 15: measured after 200 steps (steps 201-300), sleep_speed 1e-3.
+      {"40x40x20 press, sleeping off", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0, 200},
+      {"40x40x20 press, sleeping 1e-3", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 1e-3,
+       200},
+      {"paper 10x10x5, sphere, fracture, sleeping 1e-3", 10, 10, 5, true, true,
+       SB_INTEGRATOR_EXPONENTIAL, 1e-3},
   };
   FILE* csv = std::fopen(out_path, "w");
   if (!csv) {
@@ -159,11 +273,11 @@ int main(int argc, char** argv) {
   }
   std::fprintf(csv,
                "case,nodes,springs,tets,us_per_step_median,us_per_step_p90,baseline_spring_loop_us,"
-               "splits\n");
-  std::printf("%-44s %7s %8s %7s %10s %10s %12s %7s\n", "case", "nodes", "springs", "tets",
-              "us/step", "p90", "plain loop", "splits");
+               "splits,awake_fraction\n");
+  std::printf("%-44s %7s %8s %7s %10s %10s %12s %7s %6s\n", "case", "nodes", "springs", "tets",
+              "us/step", "p90", "plain loop", "splits", "awake");
   for (const Case& c : cases) {
-    std::vector<double> per_step, p90s, base;
+    std::vector<double> per_step, p90s, base, awake;
     int64_t splits = 0;
     sb_counts counts{};
     for (int r = 0; r < repeats; ++r) {
@@ -173,11 +287,18 @@ int main(int argc, char** argv) {
       check(sb_world_get_stats(w, &st0));
       const int steps = c.nx >= 40 ? 100 : 1000;
       std::vector<double> t;
+      double asleep = 0;
       for (int k = 0; k < steps; ++k) {
         const auto a = Clock::now();
         check(sb_world_step(w, 1));
         t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+        sb_stats st;
+        check(sb_world_get_stats(w, &st));
+        asleep += st.sleeping_nodes;
       }
+      sb_counts cn;
+      check(sb_world_get_counts(w, &cn));
+      awake.push_back(1.0 - asleep / steps / cn.nodes);
       std::sort(t.begin(), t.end());
       per_step.push_back(t[t.size() / 2]);
       p90s.push_back(t[t.size() * 9 / 10]);
@@ -188,13 +309,26 @@ int main(int argc, char** argv) {
       check(sb_world_get_counts(w, &counts));
       sb_world_destroy(w);
     }
-    const double m = median(per_step), p90 = median(p90s), b = median(base);
-    std::printf("%-44s %7d %8d %7d %10.2f %10.2f %12.2f %7lld\n", c.name.c_str(), counts.nodes,
-                counts.springs, counts.tets, m, p90, b, (long long)splits);
-    std::fprintf(csv, "\"%s\",%d,%d,%d,%.3f,%.3f,%.3f,%lld\n", c.name.c_str(), counts.nodes,
-                 counts.springs, counts.tets, m, p90, b, (long long)splits);
+    const double m = median(per_step), p90 = median(p90s), b = median(base), aw = median(awake);
+    std::printf("%-44s %7d %8d %7d %10.2f %10.2f %12.2f %7lld %6.3f\n", c.name.c_str(),
+                counts.nodes, counts.springs, counts.tets, m, p90, b, (long long)splits, aw);
+    std::fprintf(csv, "\"%s\",%d,%d,%d,%.3f,%.3f,%.3f,%lld,%.4f\n", c.name.c_str(), counts.nodes,
+                 counts.springs, counts.tets, m, p90, b, (long long)splits, aw);
   }
   bench_splits(csv);
+  bench_split_sleeping(csv);
   std::fclose(csv);
+  std::string awake_path = argc > 3 ? argv[3] : std::string(out_path);
+  if (argc <= 3) {
+    const size_t dot = awake_path.rfind(".csv");
+    awake_path = (dot == std::string::npos ? awake_path : awake_path.substr(0, dot)) + "_awake.csv";
+  }
+  FILE* awake_csv = std::fopen(awake_path.c_str(), "w");
+  if (!awake_csv) {
+    std::fprintf(stderr, "bench_step: cannot write %s\n", awake_path.c_str());
+    return 1;
+  }
+  bench_awake_sweep(awake_csv, repeats);
+  std::fclose(awake_csv);
   return 0;
 }

@@ -1,5 +1,7 @@
 // Sleeping: quiet nodes far from tools stop being integrated, springs between sleepers are
 // skipped, and tools, forces and state changes wake them.
+#include "core/sleep.hpp"
+#include "physics/springs.hpp"
 #include "support.hpp"
 
 namespace {
@@ -132,6 +134,299 @@ static void test_sleep_independent_of_dt(void**) {
   assert_true(std::fabs(r[1] - r[0]) < 1e-6);
 }
 
+// The awake set and the sleepers' grid follow the flags exactly, and the awake pass's lists are
+// exactly the springs with an awake or border end (each once) and the tets with an awake corner,
+// through a fracturing press with nodes falling asleep and waking all along.
+static void check_awake_lists(sb_world* w) {
+  const sb::Topology& t = w->topo;
+  int32_t awake = 0;
+  for (int32_t i = 0; i < t.node_count; ++i) {
+    const bool is_awake = !w->fixed[size_t(i)];
+    awake += is_awake;
+    const int32_t slot = w->awake_slot[size_t(i)];
+    assert_int_equal(slot >= 0, is_awake);
+    if (slot >= 0) assert_int_equal(w->awake[size_t(slot)], i);
+    assert_int_equal(w->grid_cell[size_t(i)] >= 0, w->asleep[size_t(i)]);
+  }
+  assert_int_equal(awake, w->awake_count);
+  int32_t binned = 0;
+  for (size_t c = 0; c < w->grid_head.size(); ++c)
+    for (int32_t i = w->grid_head[c]; i >= 0; i = w->grid_next[size_t(i)]) {
+      assert_int_equal(w->grid_cell[size_t(i)], int32_t(c));
+      ++binned;
+    }
+  assert_int_equal(binned, w->sleeping);
+  // The lists as the next step's force pass sees them, against a pass over the whole mesh.
+  sb::sleep_gather_awake(w);
+  std::vector<uint8_t> border(size_t(t.node_count), 0);
+  for (int32_t s = 0; s < t.spring_count; ++s) {
+    const int32_t a = t.spring_nodes[size_t(2 * s)], b = t.spring_nodes[size_t(2 * s + 1)];
+    if (w->asleep[size_t(a)] && !w->fixed[size_t(b)]) border[size_t(a)] = 1;
+    if (w->asleep[size_t(b)] && !w->fixed[size_t(a)]) border[size_t(b)] = 1;
+  }
+  std::multiset<int32_t> want, got;
+  for (int32_t s = 0; s < t.spring_count; ++s) {
+    const int32_t a = t.spring_nodes[size_t(2 * s)], b = t.spring_nodes[size_t(2 * s + 1)];
+    if (!w->fixed[size_t(a)] || !w->fixed[size_t(b)] || border[size_t(a)] || border[size_t(b)])
+      want.insert(s);
+  }
+  for (int32_t j = 0; j < w->active_count; ++j) {
+    const int32_t s = w->active_ids[size_t(j)];
+    got.insert(s);
+    assert_int_equal(w->active_ends[size_t(2 * j)], t.spring_nodes[size_t(2 * s)]);
+    assert_int_equal(w->active_ends[size_t(2 * j + 1)], t.spring_nodes[size_t(2 * s + 1)]);
+    assert_true(w->active_rest[size_t(j)] == t.spring_rest[size_t(s)]);
+  }
+  assert_true(want == got);
+  int32_t tets = 0;
+  for (int32_t e = 0; e < t.tet_count; ++e) {
+    const int32_t* c = &t.tet_nodes[size_t(4 * e)];
+    tets += !w->fixed[size_t(c[0])] || !w->fixed[size_t(c[1])] || !w->fixed[size_t(c[2])] ||
+            !w->fixed[size_t(c[3])];
+  }
+  assert_int_equal(w->active_tet_count, tets);
+  int32_t nb = 0;
+  for (int32_t i = 0; i < t.node_count; ++i) nb += border[size_t(i)];
+  assert_int_equal(w->border_count, nb);
+}
+
+static void test_awake_lists_follow_the_flags(void**) {
+  const double share = sb::sleep_awake_pass_share(1.0);  // the awake pass at every step
+  sb_world_def def = sb_default_world_def();
+  def.sleep_speed = 1e-3;
+  sb_world* w = sbt::paper_world(def);
+  int32_t most_asleep = 0, changes = 0, last = 0;
+  sb_tool_def td = sb_default_tool_def();
+  td.pose.position[0] = 0.05, td.pose.position[1] = 0.05, td.pose.position[2] = 0.07;
+  int32_t id;
+  SB_CHECK(sb_tool_create(w, &td, &id));
+  for (int k = 0; k < 260; ++k) {
+    sb_pose p = td.pose;
+    p.position[2] = 0.07 - 0.0002 * std::min(k, 150);
+    p.position[0] = 0.05 + 0.00005 * k;
+    SB_CHECK(sb_tool_set_pose(w, id, &p));
+    SB_CHECK(sb_world_step(w, 1));
+    check_awake_lists(w);
+    most_asleep = std::max(most_asleep, w->sleeping);
+    changes += w->sleeping != last;
+    last = w->sleeping;
+  }
+  sb_stats s = stats_of(w);
+  std::printf("press: %lld splits, up to %d asleep, %d steps changed the sleepers\n",
+              (long long)s.splits_total, most_asleep, changes);
+  assert_true(s.splits_total > 0);
+  assert_true(most_asleep > 300);
+  assert_true(changes > 20);
+  sbt::check_topology(w);
+  sb_world_destroy(w);
+  sb::sleep_awake_pass_share(share);
+}
+
+// A push from an awake neighbour: freeing the anchored bottom of a sleeping block that carries
+// its weight (k = 3000, the README's self-supporting block), the freed nodes fall. After every
+// step, no sleeper next to a node that moved faster than sleep_speed in it feels a spring force
+// that would speed it past sleep_speed within sleep_time (it was woken for the next step), the
+// wake spreads through the block, and the block falls as it does without sleeping.
+static void test_neighbour_push_wakes(void**) {
+  double z[2], z0[2];
+  auto mean_z = [](const sb_world* w) {
+    double m = 0;
+    for (int32_t i = 0; i < 726; ++i) m += w->pos()[3 * i + 2] / 726;
+    return m;
+  };
+  for (int run = 0; run < 2; ++run) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture = 0;
+    def.spring_k = 3000;
+    def.dt = 0.001;
+    def.gravity[2] = -9.81;
+    def.sleep_speed = run ? 3e-4 : 0;  // a third of the sinking speed
+    sb_world* w = sbt::paper_world(def);
+    SB_CHECK(sb_world_step(w, 800));
+    if (run) assert_true(w->sleeping > 500);
+    z0[run] = mean_z(w);
+    for (int32_t i = 0; i < 726; ++i)
+      if (w->anchored[size_t(i)]) SB_CHECK(sb_world_anchor_node(w, i, 0));
+    const sb::Topology& t = w->topo;
+    int32_t checked = 0;
+    for (int k = 0; k < 100; ++k) {
+      std::vector<double> before(w->pos(), w->pos() + 3 * 726);
+      SB_CHECK(sb_world_step(w, 1));
+      if (!run) continue;
+      const double* x = w->pos();
+      for (int32_t a = 0; a < 726; ++a) {
+        double d2 = 0;
+        for (int d = 0; d < 3; ++d) d2 += std::pow(x[3 * a + d] - before[size_t(3 * a + d)], 2);
+        if (w->asleep[size_t(a)] || !(d2 > std::pow(def.sleep_speed * def.dt, 2))) continue;
+        for (int32_t e = t.node_first_end[size_t(a)]; e >= 0; e = t.end_next[size_t(e)]) {
+          const int32_t o = t.spring_nodes[size_t(e ^ 1)];
+          if (!w->asleep[size_t(o)]) continue;
+          double f[3];
+          sb::node_spring_force(t, x, o, f);
+          f[2] += w->mass[size_t(o)] * def.gravity[2];
+          const double g =
+              def.sleep_time / (w->mass[size_t(o)] + def.sleep_time * w->damping[size_t(o)]);
+          assert_true(g * std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) < def.sleep_speed);
+          ++checked;
+        }
+      }
+    }
+    z[run] = mean_z(w);
+    if (run) {
+      std::printf("%d sleepers next to moving nodes checked; %d asleep after 0.1 s\n", checked,
+                  w->sleeping);
+      assert_true(checked > 100);
+      assert_int_equal(w->sleeping, 0);  // falling: nothing is quiet
+    }
+    sb_world_destroy(w);
+  }
+  // (heavily damped: it sinks at about m g / c = 0.9 mm/s)
+  std::printf("mean height fell in 0.1 s by %.3e m (awake), %.3e m (sleeping on)\n", z0[0] - z[0],
+              z0[1] - z[1]);
+  assert_true(z0[0] - z[0] > 5e-5);
+  // Sleepers wake only once pushed past sleep_speed, a third of the speed here: 2.6 % behind
+  // (20 % with sleep_speed at the sinking speed itself).
+  assert_true(std::fabs((z0[1] - z[1]) - (z0[0] - z[0])) < 0.05 * (z0[0] - z[0]));
+}
+
+// A tool within sleep_margin: a sleeper within the tool's bounding radius plus the margin of
+// the path it sweeps is awake before the step that brings the tool (created there, or jumping
+// there from afar), and the first contact's force is the one without sleeping.
+static void test_tool_within_margin_wakes(void**) {
+  for (int jump = 0; jump < 2; ++jump) {
+    double force[2];
+    for (int run = 0; run < 2; ++run) {
+      sb_world_def def = sb_default_world_def();
+      def.fracture = 0;
+      def.sleep_speed = run ? 1e-4 : 0;
+      def.sleep_margin = 0.015;
+      sb_world* w = sbt::paper_world(def);
+      SB_CHECK(sb_world_step(w, 15));
+      sb_tool_def td = sb_default_tool_def();  // a 1 cm sphere
+      td.pose.position[0] = jump ? 0.5 : 0.05, td.pose.position[1] = 0.05;
+      td.pose.position[2] = jump ? 0.5 : 0.05 + 0.01 + 0.012;  // 12 mm over the top
+      int32_t id;
+      SB_CHECK(sb_tool_create(w, &td, &id));
+      if (run && !jump) {
+        const int32_t before = w->sleeping;
+        SB_CHECK(sb_world_step(w, 1));
+        std::printf("created 12 mm over the top: %d sleepers woke\n", before - w->sleeping);
+        const double reach = 0.01 + 0.015;
+        const double* x = w->pos();
+        int32_t near = 0;
+        for (int32_t i = 0; i < w->topo.node_count; ++i) {
+          double d2 = 0;
+          for (int d = 0; d < 3; ++d) {
+            const double e = x[3 * i + d] - td.pose.position[d];
+            d2 += e * e;
+          }
+          if (d2 <= reach * reach) ++near, assert_int_equal(w->asleep[size_t(i)], 0);
+        }
+        assert_true(near > 0);
+        assert_true(w->sleeping > 0);  // the rest sleeps on
+      }
+      sb_pose p = td.pose;  // pressed 2 mm into the top in one step
+      p.position[0] = 0.05, p.position[2] = 0.05 + 0.01 - 0.002;
+      SB_CHECK(sb_tool_set_pose(w, id, &p));
+      SB_CHECK(sb_world_step(w, 1));
+      double f[3];
+      SB_CHECK(sb_tool_get_wrench(w, id, f, nullptr, nullptr));
+      force[run] = f[2];
+      sb_world_destroy(w);
+    }
+    std::printf("first contact (%s): %.6f N awake, %.6f N sleeping\n",
+                jump ? "jumping in" : "from 12 mm", force[0], force[1]);
+    assert_true(force[0] > 0.01);
+    assert_true(std::fabs(force[1] - force[0]) < 1e-3 * force[0]);
+  }
+}
+
+// A split wakes the node split and makes the new one awake at once; their sleeping neighbours
+// are border sleepers in the next force pass; mass is kept.
+static void test_split_wakes(void**) {
+  sb_world* w = resting_block(1e-4);
+  SB_CHECK(sb_world_step(w, 15));
+  assert_int_equal(w->sleeping, 726 - 121);
+  const double m0 = stats_of(w).total_mass;
+  const int32_t p = 5 + 11 * (5 + 11 * 2);  // an interior node
+  assert_int_equal(w->asleep[size_t(p)], 1);
+  const double n[3] = {1, 0.3, 0.2};
+  int32_t q = -1;
+  SB_CHECK(sb_world_split_node(w, p, n, &q));
+  assert_int_equal(w->asleep[size_t(p)], 0);
+  assert_int_equal(w->asleep[size_t(q)], 0);
+  assert_true(w->awake_slot[size_t(p)] >= 0 && w->awake_slot[size_t(q)] >= 0);
+  SB_CHECK(sb_world_step(w, 1));
+  assert_true(std::fabs(stats_of(w).total_mass - m0) <= 1e-15 * m0);
+  check_awake_lists(w);
+  sb_world_destroy(w);
+}
+
+// A def change wakes every node (each is judged again by the new parameters).
+static void test_def_change_wakes_all(void**) {
+  sb_world* w = resting_block(1e-4);
+  SB_CHECK(sb_world_step(w, 15));
+  assert_true(stats_of(w).sleeping_nodes > 0);
+  sb_world_def def;
+  SB_CHECK(sb_world_get_def(w, &def));
+  def.sleep_time = 0.2;
+  SB_CHECK(sb_world_set_def(w, &def));
+  assert_int_equal(stats_of(w).sleeping_nodes, 0);
+  assert_int_equal(w->awake_count, 726 - 121);
+  SB_CHECK(sb_world_step(w, 15));
+  assert_int_equal(stats_of(w).sleeping_nodes, 0);  // 20 quiet steps are needed now
+  SB_CHECK(sb_world_step(w, 6));
+  assert_int_equal(stats_of(w).sleeping_nodes, 726 - 121);
+  sb_world_destroy(w);
+}
+
+// Falling asleep and waking neither add energy nor make momentum: a free, strained block in
+// zero gravity relaxes with nodes sleeping and waking; its energy never grows from one step
+// to the next (as without sleeping), and its momentum stays within what the sleepers can have
+// taken: their speed below sleep_speed when they fell asleep, and the force on them (below
+// what would speed them past sleep_speed within sleep_time) while held.
+static void test_transitions_conserve(void**) {
+  const double thr = 2e-3;
+  for (int run = 0; run < 2; ++run) {
+    sb_world_def def = sb_default_world_def();
+    def.gravity[2] = 0;
+    def.fracture = 0;
+    def.sleep_speed = run ? thr : 0;
+    sb_world* w = sbt::paper_world(def, false);
+    std::vector<double> x(3 * 726);
+    SB_CHECK(sb_world_get_positions(w, x.data(), 726));
+    sbt::Rng rng(7);
+    for (int32_t i = 0; i < 726; ++i)
+      if (x[size_t(3 * i + 2)] > 0.04) x[size_t(3 * i)] += rng.range(-1e-3, 1e-3);  // top layer
+    SB_CHECK(sb_world_set_state(w, x.data(), nullptr, 726));
+    sb_stats s = stats_of(w);
+    double e_last = s.kinetic_energy + s.elastic_energy, bound = 0;
+    const double m = w->mass[0], c = w->damping[0], tau = def.sleep_time, h = def.dt;
+    int32_t transitions = 0, last = 0;
+    for (int k = 0; k < 400; ++k) {
+      SB_CHECK(sb_world_step(w, 1));
+      s = stats_of(w);
+      const double e = s.kinetic_energy + s.elastic_energy;
+      assert_true(e <= e_last * (1 + 1e-12));
+      e_last = e;
+      const int32_t fell = std::max(0, s.sleeping_nodes - last);
+      transitions += s.sleeping_nodes != last;
+      last = s.sleeping_nodes;
+      bound += fell * m * thr + s.sleeping_nodes * h * thr * (m + tau * c) / tau;
+      const double p = std::sqrt(s.momentum[0] * s.momentum[0] + s.momentum[1] * s.momentum[1] +
+                                 s.momentum[2] * s.momentum[2]);
+      assert_true(p <= bound + 1e-12);
+    }
+    if (run) {
+      std::printf("free block: %d steps changed the sleepers, %d asleep at the end\n", transitions,
+                  s.sleeping_nodes);
+      assert_true(transitions > 5);
+      assert_true(s.sleeping_nodes > 0);
+    }
+    sb_world_destroy(w);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_sleep_off_by_default),
@@ -139,6 +434,12 @@ int main(void) {
       cmocka_unit_test(test_tool_wakes_and_force_matches),
       cmocka_unit_test(test_state_change_wakes_all),
       cmocka_unit_test(test_sleep_independent_of_dt),
+      cmocka_unit_test(test_awake_lists_follow_the_flags),
+      cmocka_unit_test(test_neighbour_push_wakes),
+      cmocka_unit_test(test_tool_within_margin_wakes),
+      cmocka_unit_test(test_split_wakes),
+      cmocka_unit_test(test_def_change_wakes_all),
+      cmocka_unit_test(test_transitions_conserve),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
