@@ -8,6 +8,10 @@
  * below, to paste here once the change in physics is the intended one. */
 #define EXPECTED_HASH UINT64_C(0x48c2312e58e6f31d)
 #define EXPECTED_SPLITS 382
+/* The same scene with sleeping on (sleep_speed 1e-3: the step over the awake set, nodes falling
+ * asleep and waking through the run). */
+#define EXPECTED_HASH_SLEEPING UINT64_C(0x5d1f95b28a47f13b)
+#define EXPECTED_SPLITS_SLEEPING 360
 
 #include <inttypes.h>
 #include <stdarg.h>
@@ -24,13 +28,14 @@
 typedef struct run_result {
   uint64_t hash;
   int64_t splits;
-  int32_t nodes, fragments;
+  int32_t nodes, fragments, sleeping;
 } run_result;
 
 /* The paper's Fig. 5: the 10 x 10 x 5 block, bottom anchored, the default sphere from 8 cm
  * down at 2 cm/s (0.2 mm a step) for 300 steps of the default 0.01 s, fracture on. */
-static run_result paper_sphere_run(void) {
+static run_result paper_sphere_run(double sleep_speed) {
   sb_world_def def = sb_default_world_def();
+  def.sleep_speed = sleep_speed;
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -56,18 +61,19 @@ static run_result paper_sphere_run(void) {
   CHECK(sb_world_state_hash(w, &r.hash));
   r.splits = stats.splits_total;
   r.nodes = counts.nodes;
+  r.sleeping = stats.sleeping_nodes;
   sb_world_destroy(w);
   return r;
 }
 
 static void test_paper_sphere_hash(void** state) {
   (void)state;
-  const run_result a = paper_sphere_run();
+  const run_result a = paper_sphere_run(0);
   print_message("paper sphere, 300 steps: hash 0x%016" PRIx64
                 ", %lld splits, %d nodes, %d "
                 "fragments\n",
                 a.hash, (long long)a.splits, (int)a.nodes, (int)a.fragments);
-  const run_result b = paper_sphere_run();
+  const run_result b = paper_sphere_run(0);
   assert_true(a.hash == b.hash); /* twice in one process */
   assert_true(a.splits > 0);     /* the run exercises fracture */
   if (a.hash != EXPECTED_HASH || a.splits != EXPECTED_SPLITS)
@@ -77,7 +83,26 @@ static void test_paper_sphere_hash(void** state) {
         a.hash, (long long)a.splits);
 }
 
+static void test_paper_sphere_hash_sleeping(void** state) {
+  (void)state;
+  const run_result a = paper_sphere_run(1e-3);
+  print_message("paper sphere, sleeping on, 300 steps: hash 0x%016" PRIx64
+                ", %lld splits, %d nodes, %d fragments, %d asleep at the end\n",
+                a.hash, (long long)a.splits, (int)a.nodes, (int)a.fragments, (int)a.sleeping);
+  const run_result b = paper_sphere_run(1e-3);
+  assert_true(a.hash == b.hash);
+  assert_true(a.splits > 0);
+  assert_true(a.sleeping > 0); /* the run exercises sleeping */
+  if (a.hash != EXPECTED_HASH_SLEEPING || a.splits != EXPECTED_SPLITS_SLEEPING)
+    fail_msg(
+        "not the committed values; if the physics changed on purpose, paste these:\n"
+        "#define EXPECTED_HASH_SLEEPING UINT64_C(0x%016" PRIx64
+        ")\n#define EXPECTED_SPLITS_SLEEPING %lld",
+        a.hash, (long long)a.splits);
+}
+
 int main(void) {
-  const struct CMUnitTest tests[] = {cmocka_unit_test(test_paper_sphere_hash)};
+  const struct CMUnitTest tests[] = {cmocka_unit_test(test_paper_sphere_hash),
+                                     cmocka_unit_test(test_paper_sphere_hash_sleeping)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
