@@ -141,6 +141,9 @@ void gather_lists(sb_world* w) {
   int32_t* ids = w->active_ids.data();
   const int32_t* slot = w->awake_slot.data();
   int32_t n = 0, nb = 0, nt = 0;
+  // The nodes the lists add force to: the awake ones now (some may fall asleep before the
+  // next gathering), then those reached from them.
+  for (int32_t j = 0; j < w->awake_count; ++j) w->touched_list[size_t(nt++)] = w->awake[size_t(j)];
   auto push = [&](int32_t s) {
     ids[n] = s;
     ends[2 * n] = t.spring_nodes[size_t(2 * s)],
@@ -203,12 +206,17 @@ void gather_lists(sb_world* w) {
   w->active_dirty = true;  // the lists no longer hold the static (anchor) filter
   w->gathered_awake = w->awake_version;
   w->gathered_topology = w->topology_version;
+  w->asleep_since_gather = 0;
 }
 
 }  // namespace
 
 void sleep_gather_awake(sb_world* w) {
-  if (w->gathered_awake != w->awake_version || w->gathered_topology != w->topology_version)
+  // Nodes fallen asleep since the last gathering are listed still (their springs computed for
+  // nothing, held all the same) until a batch of them has gathered: an eighth of the awake set.
+  const int32_t batch = std::max<int32_t>(16, w->awake_count / 8);
+  if (w->gathered_awake != w->awake_version || w->gathered_topology != w->topology_version ||
+      w->asleep_since_gather > batch)
     gather_lists(w);
   // Every step: the listed springs' rest length and k from the topology (they may change
   // without a change of topology: plasticity, a new def), and zero forces wherever the pass
@@ -223,10 +231,6 @@ void sleep_gather_awake(sb_world* w) {
     k[j] = t.spring_k[size_t(ids[j])];
   }
   double* f = w->f.data();
-  for (int32_t j = 0; j < w->awake_count; ++j) {
-    double* fi = f + 3 * w->awake[size_t(j)];
-    fi[0] = fi[1] = fi[2] = 0;
-  }
   for (int32_t j = 0; j < w->touched_count; ++j) {
     double* fi = f + 3 * w->touched_list[size_t(j)];
     fi[0] = fi[1] = fi[2] = 0;
@@ -339,6 +343,7 @@ void sleep_stage(sb_world* w) {
   const Topology& topo = w->topo;
   const double* xp = w->x[1 - w->cur].data();
   const double moved2 = thr * thr * (w->def.dt / w->def.substeps) * (w->def.dt / w->def.substeps);
+  const uint32_t mark = next_mark(w);  // each sleeper judged once
   for (int32_t j = 0; j < judged; ++j) {
     const int32_t a = w->awake[size_t(j)];
     double d2 = 0;
@@ -347,7 +352,8 @@ void sleep_stage(sb_world* w) {
     if (!(d2 > moved2)) continue;
     for (int32_t e = topo.node_first_end[size_t(a)]; e >= 0; e = topo.end_next[size_t(e)]) {
       const int32_t o = topo.spring_nodes[size_t(e ^ 1)];
-      if (!w->asleep[size_t(o)]) continue;
+      if (!w->asleep[size_t(o)] || w->visit[size_t(o)] == mark) continue;
+      w->visit[size_t(o)] = mark;
       double f[3];
       node_spring_force(topo, x, o, f);
       if (gain2_of(o, f) >= thr2) node_wake(w, o);

@@ -73,7 +73,14 @@ void set_flags(sb_world* w, int32_t i, bool anchored, bool asleep) {
   w->sleeping += int32_t(asleep) - int32_t(was_asleep);
   awake_update(w, i);
   grid_update(w, i);
-  if (w->fixed[n] != was_fixed || w->asleep[n] != was_asleep) ++w->awake_version;
+  // Falling asleep leaves the awake pass's lists a superset of what they must hold (springs of
+  // held nodes computed for nothing): they may wait for a batch. Anything that starts a node
+  // moving cannot (core/sleep.cpp).
+  if (asleep && !was_asleep && !anchored) {
+    ++w->asleep_since_gather;
+  } else if (w->fixed[n] != was_fixed || w->asleep[n] != was_asleep) {
+    ++w->awake_version;
+  }
   if (asleep && !was_asleep && !anchored) {
     ++w->asleep_pending;  // falling asleep may wait for the next batch rebuild of the lists
   } else if (bool(w->fixed[n]) != was_fixed || asleep != was_asleep) {

@@ -91,7 +91,8 @@ struct sb_world {
   std::vector<int32_t> active_ids;    // (spring_capacity) topology index of each listed spring
   std::vector<int32_t> touched_list;  // (node_capacity)
   int32_t touched_count = 0;
-  uint64_t awake_version = 1;  // bumped by every change of a node's flags (state/nodes.cpp)
+  uint64_t awake_version = 1;       // bumped by every change of a node's flags but falling asleep
+  int32_t asleep_since_gather = 0;  // nodes fallen asleep since (the lists may wait for a batch)
   uint64_t gathered_awake = 0, gathered_topology = 0;  // versions the lists were gathered at
   // Sleepers binned by position in a uniform grid over the bodies' box (clamped at its sides,
   // so any position has a cell): a tool finds the sleepers it may reach without a pass over

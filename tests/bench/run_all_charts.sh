@@ -3,7 +3,7 @@
 # missing, builds the benchmarks (Release, own build directory), runs them one after the other
 # (they time themselves with thread CPU clocks, so run nothing heavy beside them) and draws the
 # PNGs.
-#   bash tests/bench/run_all_charts.sh            # everything (about 12 minutes on 2 cores)
+#   bash tests/bench/run_all_charts.sh            # everything (about 16 minutes on 2 cores)
 #   SB_SKIP_DEPS=1 bash tests/bench/run_all_charts.sh   # skip tests/install_deps.sh
 #   SB_BUILD_DIR=/tmp/b bash tests/bench/run_all_charts.sh
 # Outputs: tests/bench/results/*.csv, *.png; a log of each program's output beside them.
@@ -21,7 +21,8 @@ fi
 echo "=== configure and build (Release) in $build"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSOFTBREAK_BUILD_SERVER=OFF \
   -DSOFTBREAK_BUILD_RENDER=OFF -DSOFTBREAK_BUILD_TESTS=ON -DSOFTBREAK_BUILD_BENCH=ON >/dev/null
-cmake --build "$build" -j "$(nproc)" --target bench_accuracy bench_stability bench_indentation
+cmake --build "$build" -j "$(nproc)" --target bench_accuracy bench_stability bench_indentation \
+  bench_step
 
 mkdir -p "$results"
 run() {
@@ -35,6 +36,9 @@ run() {
 run bench_stability
 run bench_indentation
 run bench_accuracy
+echo "=== bench_step (step cost, split cost, awake-fraction sweep)"
+"$build/tests/bench/bench_step" "$results/bench_step.csv" 3 "$results/bench_step_awake.csv" |
+  tee "$results/bench_step.log"
 
 echo "=== charts"
 /usr/bin/python3 tests/bench/plot_charts.py "$results"

@@ -156,7 +156,9 @@ static void check_awake_lists(sb_world* w) {
       ++binned;
     }
   assert_int_equal(binned, w->sleeping);
-  // The lists as the next step's force pass sees them, against a pass over the whole mesh.
+  // The lists gathered now (between batches they may hold nodes fallen asleep since), against
+  // a pass over the whole mesh.
+  sb::sleep_forget_lists(w);
   sb::sleep_gather_awake(w);
   std::vector<uint8_t> border(size_t(t.node_count), 0);
   for (int32_t s = 0; s < t.spring_count; ++s) {
