@@ -141,9 +141,15 @@ void gather_lists(sb_world* w) {
   int32_t* ids = w->active_ids.data();
   const int32_t* slot = w->awake_slot.data();
   int32_t n = 0, nb = 0, nt = 0;
+  uint8_t* state = w->gather_state.data();
+  for (int32_t j = 0; j < w->touched_count; ++j) state[w->touched_list[size_t(j)]] = 0;
   // The nodes the lists add force to: the awake ones now (some may fall asleep before the
   // next gathering), then those reached from them.
-  for (int32_t j = 0; j < w->awake_count; ++j) w->touched_list[size_t(nt++)] = w->awake[size_t(j)];
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    const int32_t a = w->awake[size_t(j)];
+    w->touched_list[size_t(nt++)] = a;
+    state[a] = 1;
+  }
   auto push = [&](int32_t s) {
     ids[n] = s;
     ends[2 * n] = t.spring_nodes[size_t(2 * s)],
@@ -164,7 +170,8 @@ void gather_lists(sb_world* w) {
       if (w->visit[size_t(o)] == mark) continue;
       w->visit[size_t(o)] = mark;
       w->touched_list[size_t(nt++)] = o;
-      if (w->asleep[size_t(o)]) w->border_list[size_t(nb++)] = o;
+      state[o] = 3;
+      if (w->asleep[size_t(o)]) w->border_list[size_t(nb++)] = o, state[o] = 2;
     }
   }
   // Border sleepers keep every spring, so that their force is whole and can wake them; their
@@ -180,8 +187,11 @@ void gather_lists(sb_world* w) {
       const bool border = v == mark && w->asleep[size_t(o)];
       if (border && o < b) continue;
       push(e >> 1);
-      if (v != mark && v != mark + 1)
-        w->visit[size_t(o)] = mark + 1, w->touched_list[size_t(nt++)] = o;
+      if (v != mark && v != mark + 1) {
+        w->visit[size_t(o)] = mark + 1;
+        w->touched_list[size_t(nt++)] = o;
+        state[o] = 3;
+      }
     }
   }
   w->border_count = nb;
@@ -207,16 +217,42 @@ void gather_lists(sb_world* w) {
   w->gathered_awake = w->awake_version;
   w->gathered_topology = w->topology_version;
   w->asleep_since_gather = 0;
+  w->woken_since_gather = 0;
+}
+
+// Node b woke since the lists were gathered: true when the lists still serve (b was awake
+// then, or a border sleeper, whose springs are all listed: its tets without a listed awake
+// corner are appended), false when they must be gathered again. A woken border sleeper's own
+// sleeping neighbours become border sleepers whose force is not whole until the next
+// gathering; the woken ones are a batch (sleep_gather_awake), and a neighbour that moves faster
+// than sleep_speed has them judged by their whole force anyway (sleep_stage).
+bool lists_take_woken(sb_world* w, int32_t b) {
+  uint8_t* state = w->gather_state.data();
+  if (state[b] == 1) return true;
+  if (state[b] != 2) return false;
+  const Topology& t = w->topo;
+  int32_t m = w->active_tet_count;
+  for (int32_t c = t.node_first_corner[size_t(b)]; c >= 0; c = t.corner_next[size_t(c)]) {
+    const int32_t* tn = &t.tet_nodes[size_t(4 * (c >> 2))];
+    if (state[tn[0]] == 1 || state[tn[1]] == 1 || state[tn[2]] == 1 || state[tn[3]] == 1) continue;
+    for (int q = 0; q < 4; ++q) w->active_tet_nodes[size_t(4 * m + q)] = tn[q];
+    w->active_tet_ids[size_t(m++)] = c >> 2;
+  }
+  w->active_tet_count = m;
+  state[b] = 1;
+  ++w->woken_since_gather;
+  return true;
 }
 
 }  // namespace
 
 void sleep_gather_awake(sb_world* w) {
   // Nodes fallen asleep since the last gathering are listed still (their springs computed for
-  // nothing, held all the same) until a batch of them has gathered: an eighth of the awake set.
+  // nothing, held all the same), and border sleepers woken since are appended, until a batch of
+  // both has gathered: an eighth of the awake set.
   const int32_t batch = std::max<int32_t>(16, w->awake_count / 8);
   if (w->gathered_awake != w->awake_version || w->gathered_topology != w->topology_version ||
-      w->asleep_since_gather > batch)
+      w->asleep_since_gather + w->woken_since_gather > batch)
     gather_lists(w);
   // Every step: the listed springs' rest length and k from the topology (they may change
   // without a change of topology: plasticity, a new def), and zero forces wherever the pass
@@ -333,9 +369,17 @@ void sleep_stage(sb_world* w) {
   // (Judged first: a node falling asleep below has no whole force yet.)
   const int32_t judged = w->awake_count;
   if (!w->awake_pass) sleep_find_border(w);
+  // Wakes keep the awake pass's lists when they can (lists_take_woken), else the next step
+  // gathers them again.
+  bool lists_serve = w->awake_pass && w->gathered_awake == w->awake_version &&
+                     w->gathered_topology == w->topology_version;
+  auto wake = [&](int32_t i) {
+    node_wake(w, i);
+    lists_serve = lists_serve && lists_take_woken(w, i);
+  };
   for (int32_t j = 0; j < w->border_count; ++j) {
     const int32_t b = w->border_list[size_t(j)];
-    if (w->asleep[size_t(b)] && speed_gain2(b) >= thr2) node_wake(w, b);
+    if (w->asleep[size_t(b)] && speed_gain2(b) >= thr2) wake(b);
   }
   // That force is the one at the step's start. A sleeper next to a node that moved faster than
   // sleep_speed in the step is judged again by its spring force now, so that a push wakes it
@@ -356,9 +400,10 @@ void sleep_stage(sb_world* w) {
       w->visit[size_t(o)] = mark;
       double f[3];
       node_spring_force(topo, x, o, f);
-      if (gain2_of(o, f) >= thr2) node_wake(w, o);
+      if (gain2_of(o, f) >= thr2) wake(o);
     }
   }
+  if (lists_serve) w->gathered_awake = w->awake_version;
   // The nodes awake before those wakes, from the end: one falling asleep swaps the last
   // (judged already, or just woken and left for the next step) into its slot.
   const double* v = w->vel();

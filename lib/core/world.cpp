@@ -68,7 +68,7 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
 
 // Bytes of the per-node, per-spring and per-tet buffers world_add_mesh sizes (a lower bound).
 double world_bytes_needed(int64_t nodes, int64_t springs, int64_t tets) {
-  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 5;    // state, lists, flags
+  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 6;    // state, lists, flags
   const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 2 + 8 + 8 + 4;  // topology, active list
   // corners, masses, rest heights, shares of k, contact marks, fragment queries
   const double per_tet = 4 * 4 * 4 + 8 * 4 + 8 * 5 + 8 * 7 + 4 + 4 + 4;
@@ -155,6 +155,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->border_list.resize(size_t(node_cap), 0);
     w->visit.resize(size_t(node_cap), 0);
     w->touched_list.resize(size_t(node_cap), 0);
+    w->gather_state.resize(size_t(node_cap), 0);
     w->active_ids.resize(size_t(spring_cap), 0);
     for (auto* a : {&w->grid_next, &w->grid_prev, &w->grid_cell}) a->resize(size_t(node_cap), -1);
     w->active_ends.resize(size_t(2) * size_t(spring_cap), 0);

@@ -93,6 +93,11 @@ struct sb_world {
   int32_t touched_count = 0;
   uint64_t awake_version = 1;       // bumped by every change of a node's flags but falling asleep
   int32_t asleep_since_gather = 0;  // nodes fallen asleep since (the lists may wait for a batch)
+  // What each node was at the last gathering: 0 not listed, 1 awake (its springs and tets
+  // listed), 2 a border sleeper (all its springs listed), 3 reached from a border sleeper. A
+  // border sleeper woken since has its tets appended and counts as 1 (core/sleep.cpp).
+  std::vector<uint8_t> gather_state;                   // (node_capacity)
+  int32_t woken_since_gather = 0;                      // border sleepers woken and appended since
   uint64_t gathered_awake = 0, gathered_topology = 0;  // versions the lists were gathered at
   // Sleepers binned by position in a uniform grid over the bodies' box (clamped at its sides,
   // so any position has a cell): a tool finds the sleepers it may reach without a pass over

@@ -137,6 +137,7 @@ static void test_sleep_independent_of_dt(void**) {
 // The awake set and the sleepers' grid follow the flags exactly, and the awake pass's lists are
 // exactly the springs with an awake or border end (each once) and the tets with an awake corner,
 // through a fracturing press with nodes falling asleep and waking all along.
+static int32_t kept_lists = 0;  // checks that found the lists kept from an earlier step
 static void check_awake_lists(sb_world* w) {
   const sb::Topology& t = w->topo;
   int32_t awake = 0;
@@ -156,8 +157,29 @@ static void check_awake_lists(sb_world* w) {
       ++binned;
     }
   assert_int_equal(binned, w->sleeping);
-  // The lists gathered now (between batches they may hold nodes fallen asleep since), against
-  // a pass over the whole mesh.
+  // Lists kept across steps (nodes fallen asleep since still listed, border sleepers woken since
+  // appended) hold every spring and tet the next step needs, each once.
+  if (w->gathered_awake == w->awake_version && w->gathered_topology == w->topology_version) {
+    std::vector<int32_t> seen(size_t(t.spring_count), 0), seen_tet(size_t(t.tet_count), 0);
+    for (int32_t j = 0; j < w->active_count; ++j) ++seen[size_t(w->active_ids[size_t(j)])];
+    for (int32_t j = 0; j < w->active_tet_count; ++j)
+      ++seen_tet[size_t(w->active_tet_ids[size_t(j)])];
+    for (int32_t s = 0; s < t.spring_count; ++s) {
+      assert_true(seen[size_t(s)] <= 1);
+      if (!w->fixed[size_t(t.spring_nodes[size_t(2 * s)])] ||
+          !w->fixed[size_t(t.spring_nodes[size_t(2 * s + 1)])])
+        assert_int_equal(seen[size_t(s)], 1);
+    }
+    for (int32_t e = 0; e < t.tet_count; ++e) {
+      assert_true(seen_tet[size_t(e)] <= 1);
+      const int32_t* c = &t.tet_nodes[size_t(4 * e)];
+      if (!w->fixed[size_t(c[0])] || !w->fixed[size_t(c[1])] || !w->fixed[size_t(c[2])] ||
+          !w->fixed[size_t(c[3])])
+        assert_int_equal(seen_tet[size_t(e)], 1);
+    }
+    ++kept_lists;
+  }
+  // The lists gathered now, against a pass over the whole mesh.
   sb::sleep_forget_lists(w);
   sb::sleep_gather_awake(w);
   std::vector<uint8_t> border(size_t(t.node_count), 0);
@@ -214,8 +236,9 @@ static void test_awake_lists_follow_the_flags(void**) {
     last = w->sleeping;
   }
   sb_stats s = stats_of(w);
-  std::printf("press: %lld splits, up to %d asleep, %d steps changed the sleepers\n",
-              (long long)s.splits_total, most_asleep, changes);
+  std::printf("press: %lld splits, up to %d asleep, %d steps changed the sleepers, %d kept lists\n",
+              (long long)s.splits_total, most_asleep, changes, kept_lists);
+  assert_true(kept_lists > 20);
   assert_true(s.splits_total > 0);
   assert_true(most_asleep > 300);
   assert_true(changes > 20);
