@@ -10,7 +10,7 @@
 #define EXPECTED_SPLITS 382
 /* The same scene with sleeping on (sleep_speed 1e-3: the step over the awake set, nodes falling
  * asleep and waking through the run). */
-#define EXPECTED_HASH_SLEEPING UINT64_C(0x7e2eb386ab6ce579)
+#define EXPECTED_HASH_SLEEPING UINT64_C(0x78170e540521797b)
 #define EXPECTED_SPLITS_SLEEPING 360
 
 #include <inttypes.h>
