@@ -371,7 +371,7 @@ if os.path.exists(os.path.join(RESULTS, "bench_step_awake.csv")):
             ax.axhline(off[0], color="black", linewidth=1, label="sleeping off (all awake): %.0f us" % off[0])
             ax.plot([1.0], [off[0]], "k*", markersize=10)
         ax.set_xlim(right=1.15)
-        ax.axvline(0.5, color="tab:red", linewidth=0.8, linestyle=":", label="default switch (half awake)")
+        ax.axvline(0.9, color="tab:red", linewidth=0.8, linestyle=":", label="switch to every node (90 % awake)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("share of nodes awake (mean over the measured steps)")
