@@ -110,6 +110,14 @@ typedef struct sb_world_def {
      1/4; the value is checked and kept for callers. (0.25) */
   double poisson_ratio;
   double stretch_limit; /* l_p of eq. 7: a spring breaks beyond l_p * rest length (1.3) */
+  /* plasticity (Mueller & Gross 2004): a spring whose elastic strain |l - l0| / L0 (L0 its rest
+     length when made) exceeds yield_strain moves its rest length l0 toward its length l by
+     plastic_creep_rate x dt of the way each step, with |l0 / L0 - 1| kept within
+     plastic_max_strain, so a dent stays after the tool leaves. 0 = purely elastic (0); must be
+     below the breaking strain stretch_limit - 1 when fracture is on */
+  double yield_strain;
+  double plastic_creep_rate; /* per second, >= 0; rate x dt above 1 counts as 1 (10) */
+  double plastic_max_strain; /* the most a rest length can drift from L0, in [0, 1) (0.5) */
   /* time stepping */
   double dt;                 /* seconds per step (0.01) */
   int32_t substeps;          /* each step is this many substeps of dt / substeps (1) */
@@ -130,6 +138,13 @@ typedef struct sb_world_def {
   int32_t fracture;            /* 1 = springs break past stretch_limit (1) */
   int32_t max_splits_per_step; /* budget; further splits wait for the next step (16) */
   sb_mass_split mass_split;    /* (SB_MASS_SPLIT_CONSERVE) */
+  /* 1 = the nodes of one fragment are kept out of the tets of every other (broken pieces rest on
+     the body instead of falling through it): after the tools' contact, a node inside another
+     fragment's tet is projected out through that fragment's surface, moving the node and the
+     face inversely to their masses (momentum kept), and its approach speed along the face normal
+     is removed. Costs nothing while the body is one piece. Two lips of one crack are one
+     fragment and are not kept apart. (0) */
+  int32_t fragment_contact;
   /* capacity and safety */
   int32_t max_nodes;         /* room reserved for nodes incl. future splits; 0 = 4 x tets, the most
                                 splitting can ever make (0) */
@@ -362,6 +377,13 @@ SB_API sb_status sb_world_get_anchors(const sb_world* world, uint8_t* out, int32
 SB_API sb_status sb_world_set_state(sb_world* world, const double* positions,
                                     const double* velocities, int32_t node_count);
 
+/* Overwrites the springs' rest lengths (spring_count doubles, in sb_world_get_springs' order, as
+ * it returns them), e.g. to restore a snapshot taken with sb_world_get_springs, positions and
+ * velocities after plastic flow (yield_strain) moved them. spring_count must be the current
+ * count and every length finite and > 0. Sleeping nodes wake. (never allocates) */
+SB_API sb_status sb_world_set_rest_lengths(sb_world* world, const double* rest_lengths,
+                                           int32_t spring_count);
+
 /* Tet corner indices (4 x tets); capacity is in tets. (never allocates) */
 SB_API sb_status sb_world_get_tets(const sb_world* world, int32_t* out, int32_t capacity);
 
@@ -371,7 +393,9 @@ SB_API sb_status sb_world_get_springs(const sb_world* world, int32_t* out_ends,
                                       double* out_rest_lengths, int32_t capacity);
 
 /* Stiffness k of eq. 5 of each spring (springs entries, in sb_world_get_springs' order): def's
- * spring_k for every spring in the paper's mode, from the tets sharing it with youngs_modulus.
+ * spring_k for every spring in the paper's mode until a split shares a duplicated spring's k
+ * between its copies (each keeps k x its tets / the spring's tets before), from the tets sharing
+ * it with youngs_modulus.
  * For stability bounds and energies. (never allocates) */
 SB_API sb_status sb_world_get_spring_stiffness(const sb_world* world, double* out,
                                                int32_t capacity);

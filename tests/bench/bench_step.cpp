@@ -40,7 +40,8 @@ struct Case {
   bool fracture;
   sb_integrator integrator;
   double sleep_speed;  // 0: no sleeping
-  int warmup = 120;    // steps before measuring (the press reaches its depth at 100)
+  bool fragment_contact = false;
+  int warmup = 120;  // steps before measuring (the press reaches its depth at 100)
 };
 
 // A world with the box anchored at its bottom; the sphere (if any) pressed to a fixed depth,
@@ -51,6 +52,7 @@ sb_world* make_world(const Case& c, int32_t* tool) {
   def.integrator = c.integrator;
   def.dt = c.integrator == SB_INTEGRATOR_EXPONENTIAL ? 0.01 : 0.001;
   def.sleep_speed = c.sleep_speed;
+  def.fragment_contact = c.fragment_contact;
   sb_world* w;
   check(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -208,8 +210,8 @@ void bench_awake_sweep(FILE* csv, int repeats) {
     for (double sleep : {0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}) {
       for (int pass = 0; pass < (sleep > 0 ? 2 : 1); ++pass) {
         sb::sleep_awake_pass_share(pass == 0 ? 1.0 : 0.0);
-        const Case c = big ? Case{"40x40x20 press",          40,    40, 20, true, true,
-                                  SB_INTEGRATOR_EXPONENTIAL, sleep, 200}
+        const Case c = big ? Case{"40x40x20 press",          40,    40,    20, true, true,
+                                  SB_INTEGRATOR_EXPONENTIAL, sleep, false, 200}
                            : Case{"paper 10x10x5 sphere",    10,   10, 5, true, true,
                                   SB_INTEGRATOR_EXPONENTIAL, sleep};
         std::vector<double> per_step, awake;
@@ -253,6 +255,8 @@ int main(int argc, char** argv) {
        0},
       {"paper 10x10x5, sphere, fracture, sleeping", 10, 10, 5, true, true,
        SB_INTEGRATOR_EXPONENTIAL, 1e-4},
+      {"paper 10x10x5, sphere, fracture, fragment contact", 10, 10, 5, true, true,
+       SB_INTEGRATOR_EXPONENTIAL, 0, true},
       {"paper 10x10x5, sphere, fracture, implicit", 10, 10, 5, true, true,
        SB_INTEGRATOR_IMPLICIT_EULER, 0},
       {"20x20x10, sphere, fracture", 20, 20, 10, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
@@ -260,9 +264,10 @@ int main(int argc, char** argv) {
       {"40x40x20, sphere, fracture, sleeping", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL,
        1e-4},
       // The press of issue 15: measured after 200 steps (steps 201-300), sleep_speed 1e-3.
-      {"40x40x20 press, sleeping off", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0, 200},
-      {"40x40x20 press, sleeping 1e-3", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 1e-3,
+      {"40x40x20 press, sleeping off", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0, false,
        200},
+      {"40x40x20 press, sleeping 1e-3", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 1e-3,
+       false, 200},
       {"paper 10x10x5, sphere, fracture, sleeping 1e-3", 10, 10, 5, true, true,
        SB_INTEGRATOR_EXPONENTIAL, 1e-3},
   };

@@ -6,12 +6,12 @@
  * The values change whenever the physics does (integrator, inversion guard, contact, fracture).
  * To regenerate: run the test; on a mismatch it prints the actual values as the two lines
  * below, to paste here once the change in physics is the intended one. */
-#define EXPECTED_HASH UINT64_C(0x48c2312e58e6f31d)
-#define EXPECTED_SPLITS 382
+#define EXPECTED_HASH UINT64_C(0x852acded84ddd2df)
+#define EXPECTED_SPLITS 521
 /* The same scene with sleeping on (sleep_speed 1e-3: the step over the awake set, nodes falling
  * asleep and waking through the run). */
-#define EXPECTED_HASH_SLEEPING UINT64_C(0x78170e540521797b)
-#define EXPECTED_SPLITS_SLEEPING 360
+#define EXPECTED_HASH_SLEEPING UINT64_C(0x3b8e86f3967b3b89)
+#define EXPECTED_SPLITS_SLEEPING 540
 
 #include <inttypes.h>
 #include <stdarg.h>

@@ -128,6 +128,9 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(youngs_modulus, "5000", d.youngs_modulus == 5000),
     FIELD_CASE(poisson_ratio, "0.3", d.poisson_ratio == 0.3),
     FIELD_CASE(stretch_limit, "1.5", d.stretch_limit == 1.5),
+    FIELD_CASE(yield_strain, "0.05", d.yield_strain == 0.05),
+    FIELD_CASE(plastic_creep_rate, "4", d.plastic_creep_rate == 4),
+    FIELD_CASE(plastic_max_strain, "0.2", d.plastic_max_strain == 0.2),
     FIELD_CASE(dt, "0.005", d.dt == 0.005),
     FIELD_CASE(substeps, "3", d.substeps == 3),
     FIELD_CASE(integrator, "\"implicit_euler\"", d.integrator == SB_INTEGRATOR_IMPLICIT_EULER),
@@ -141,6 +144,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(fracture, "false", d.fracture == 0),
     FIELD_CASE(max_splits_per_step, "4", d.max_splits_per_step == 4),
     FIELD_CASE(mass_split, "\"duplicate\"", d.mass_split == SB_MASS_SPLIT_DUPLICATE),
+    FIELD_CASE(fragment_contact, "true", d.fragment_contact == 1),
     FIELD_CASE(max_nodes, "1000", d.max_nodes == 1000),
     FIELD_CASE(max_kinetic_energy, "2", d.max_kinetic_energy == 2),
     FIELD_CASE(sleep_speed, "0.01", d.sleep_speed == 0.01),
@@ -232,6 +236,34 @@ static void test_paper_sphere(void**) {
 }
 static void test_paper_cylinder(void**) {
   check_paper_scene("paper-cylinder.json");
+}
+
+// The sphere press in material mode on the uniform block and on the graded Gmsh blocks
+// (tests/data/graded): each loads its mesh, breaks under the sphere and keeps its mass exactly
+// (the paper block's 7.26 kg, from the density over its 5e-4 m^3).
+static void test_material_scenes(void**) {
+  struct {
+    const char* file;
+    int nodes, tets;
+  } scenes[] = {{"material-sphere.json", 726, 2500},
+                {"graded-sphere.json", 1404, 6295},
+                {"graded-fine-sphere.json", 3920, 20562}};
+  for (const auto& sc : scenes) {
+    const Run r =
+        run_server(std::string("--offline --scene ") + SB_SOURCE_DIR "/server/scenes/" + sc.file);
+    if (r.status != 0) fail_msg("%s: exit %d: %s", sc.file, r.status, r.err.c_str());
+    const nlohmann::json j = last_json_line(r.out);
+    std::printf("%s: %d splits, %d fragments\n", sc.file, j["splits"].get<int>(),
+                j["fragments"].get<int>());
+    assert_int_equal(j["nodes_initial"].get<int>(), sc.nodes);
+    assert_int_equal(j["tets_initial"].get<int>(), sc.tets);
+    assert_int_equal(j["steps"].get<int>(), 3500);
+    assert_true(j["splits"].get<int>() > 100);
+    assert_true(j["fragments"].get<int>() > 1);
+    assert_true(j["mass_final"].get<double>() == j["mass_initial"].get<double>());
+    assert_true(std::fabs(j["mass_initial"].get<double>() - 7.26) < 1e-9);
+    assert_string_equal(j["status"].get<std::string>().c_str(), "ok");
+  }
 }
 
 static void test_bad_scenes(void**) {
@@ -386,6 +418,7 @@ int main(void) {
       cmocka_unit_test(test_server_section),   cmocka_unit_test(test_name_escaped),
       cmocka_unit_test(test_sleep_fields),     cmocka_unit_test(test_world_fields),
       cmocka_unit_test(test_integrator_names), cmocka_unit_test(test_vtk_frames),
+      cmocka_unit_test(test_material_scenes),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
