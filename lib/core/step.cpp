@@ -142,9 +142,13 @@ sb_status world_step(sb_world* w) {
       sleep_forget_lists(w);
     }
   } else {
+    // Sleeping off: every spring and tet. Skipping the springs between two anchored nodes
+    // (the paper block's bottom layer, a tenth of its springs) needed a list rebuilt over the
+    // whole mesh after every split, a spike of 1.6 ms per split at 40x40x20; the forces those
+    // springs add land on anchored nodes only, which nothing reads, so the result is the same.
     w->awake_pass = false;
     sleep_forget_lists(w);
-    sleep_refresh_active(w);
+    w->active_count = -1;
   }
   const int32_t pass_springs = w->active_count >= 0 ? w->active_count : w->topo.spring_count;
   const size_t n3 = size_t(3 * w->topo.node_count);

@@ -23,8 +23,9 @@ static void test_sleep_off_by_default(void**) {
   SB_CHECK(sb_world_step(w, 50));
   const sb_stats s = stats_of(w);
   assert_int_equal(s.sleeping_nodes, 0);
-  // Only the 220 edges and 100 diagonals among the anchored bottom nodes are skipped.
-  assert_int_equal(s.active_springs, 3625 - 320);
+  // Sleeping off, the force pass takes every spring (none is skipped, not even the 320 among
+  // the anchored bottom nodes, whose list would have to be rebuilt at every split).
+  assert_int_equal(s.active_springs, 3625);
   sb_world_destroy(w);
 }
 
