@@ -25,57 +25,6 @@ void sleep_wake_all(sb_world* w) {
   }
 }
 
-void sleep_refresh_active(sb_world* w) {
-  // Nodes that fell asleep can wait in a batch (the list is then a superset of what is needed);
-  // a wake, a split or an anchor change cannot (the list would miss springs of moving nodes).
-  const int32_t batch = std::max<int32_t>(16, w->topo.node_count / 32);
-  if (!w->active_dirty && w->asleep_pending < batch) return;
-  w->active_dirty = false;
-  w->asleep_pending = 0;
-  const Topology& t = w->topo;
-  const int32_t* ends = t.spring_nodes.data();
-  int32_t fixed = 0;
-  for (int32_t i = 0; i < t.node_count; ++i) fixed += w->fixed[size_t(i)];
-  if (fixed == 0) {
-    w->active_count = -1;  // all springs
-    return;
-  }
-  // A spring whose ends are both fixed (anchored or asleep) moves nothing and is skipped, except
-  // that border sleepers (a spring to a free awake node) keep all their springs, so the force
-  // on them is complete and can wake them.
-  for (int32_t i = 0; i < t.node_count; ++i) w->border[size_t(i)] = 0;
-  for (int32_t s = 0; s < t.spring_count; ++s) {
-    const int32_t a = ends[2 * s], b = ends[2 * s + 1];
-    if (w->asleep[size_t(a)] && !w->fixed[size_t(b)]) w->border[size_t(a)] = 1;
-    if (w->asleep[size_t(b)] && !w->fixed[size_t(a)]) w->border[size_t(b)] = 1;
-  }
-  int32_t n = 0;
-  for (int32_t s = 0; s < t.spring_count; ++s) {
-    const int32_t a = ends[2 * s], b = ends[2 * s + 1];
-    const bool inert = w->fixed[size_t(a)] && w->fixed[size_t(b)] && !w->border[size_t(a)] &&
-                       !w->border[size_t(b)];
-    if (inert) continue;
-    w->active_ends[size_t(2 * n)] = a;
-    w->active_ends[size_t(2 * n + 1)] = b;
-    w->active_rest[size_t(n)] = t.spring_rest[size_t(s)];
-    w->active_k[size_t(n)] = t.spring_k[size_t(s)];
-    ++n;
-  }
-  w->active_count = n;
-  // The inversion guard skips tets whose nodes are all fixed: nothing there can move.
-  int32_t m = 0;
-  for (int32_t e = 0; e < t.tet_count; ++e) {
-    const int32_t* c = &t.tet_nodes[size_t(4 * e)];
-    if (w->fixed[size_t(c[0])] && w->fixed[size_t(c[1])] && w->fixed[size_t(c[2])] &&
-        w->fixed[size_t(c[3])])
-      continue;
-    for (int k = 0; k < 4; ++k) w->active_tet_nodes[size_t(4 * m + k)] = c[k];
-    w->active_tet_ids[size_t(m)] = e;
-    ++m;
-  }
-  w->active_tet_count = m;
-}
-
 namespace {
 
 // The other end of spring end e (2 s + side).

@@ -11,11 +11,6 @@ namespace sb {
 // ones or near tools. Does nothing when def.sleep_speed is 0.
 void sleep_stage(sb_world* w);
 
-// The springs the force pass computes: all of them, or, when some nodes are anchored or asleep,
-// all but those between two such nodes (rebuilt, O(springs), only after anchors, sleep states
-// or the topology changed).
-void sleep_refresh_active(sb_world* w);
-
 // Wakes every node (their quiet counts restart).
 void sleep_wake_all(sb_world* w);
 
