@@ -153,7 +153,6 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->asleep.resize(size_t(node_cap), 0);
     w->fixed.resize(size_t(node_cap), 0);
     w->quiet.resize(size_t(node_cap), 0);
-    w->border.resize(size_t(node_cap), 0);
     w->awake.resize(size_t(node_cap), 0);
     w->awake_slot.resize(size_t(node_cap), -1);
     w->border_list.resize(size_t(node_cap), 0);

@@ -62,7 +62,6 @@ struct sb_world {
   std::vector<uint8_t> asleep;    // (node_capacity) 1 = sleeping (core/sleep.hpp)
   std::vector<uint8_t> fixed;     // (node_capacity) anchored or asleep: not integrated
   std::vector<int32_t> quiet;     // (node_capacity) consecutive quiet steps
-  std::vector<uint8_t> border;    // (node_capacity) asleep with an awake neighbour
   int32_t sleeping = 0;           // nodes asleep
   // Springs with an awake end, as the force pass's list when some nodes sleep.
   std::vector<int32_t> active_ends;       // (2 x spring_capacity)
