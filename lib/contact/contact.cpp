@@ -89,22 +89,33 @@ SweptTool swept_tool(const Shape& shape, const sb_pose& pa, const sb_pose& pb, d
   return t;
 }
 
+namespace {
+// The relative path of node i can reach the bounding sphere only if its end is within reach of
+// it: bound + tool motion + rotation sweep + node motion.
+inline bool may_reach(const SweptTool& tool, const double* x0, const double* x1, int32_t i) {
+  const double* c = tool.cb;
+  const double* xi = x1 + 3 * i;
+  const double* xo = x0 + 3 * i;
+  const double dx = xi[0] - c[0], dy = xi[1] - c[1], dz = xi[2] - c[2];
+  const double mx = xi[0] - xo[0], my = xi[1] - xo[1], mz = xi[2] - xo[2];
+  const double reach = tool.reach + std::sqrt(mx * mx + my * my + mz * mz);
+  return !(dx * dx + dy * dy + dz * dz > reach * reach);
+}
+}  // namespace
+
 int32_t contact_broad_phase(const SweptTool& tool, int32_t n, const uint8_t* anchored,
                             const double* x0, const double* x1, int32_t* out) {
-  const double* c = tool.cb;
   int32_t count = 0;
-  for (int32_t i = 0; i < n; ++i) {
-    if (anchored[i]) continue;
-    const double* xi = x1 + 3 * i;
-    const double* xo = x0 + 3 * i;
-    const double dx = xi[0] - c[0], dy = xi[1] - c[1], dz = xi[2] - c[2];
-    const double mx = xi[0] - xo[0], my = xi[1] - xo[1], mz = xi[2] - xo[2];
-    // The relative path can reach the bounding sphere only if its end is within reach of it:
-    // bound + tool motion + rotation sweep + node motion.
-    const double reach = tool.reach + std::sqrt(mx * mx + my * my + mz * mz);
-    if (dx * dx + dy * dy + dz * dz > reach * reach) continue;
-    out[count++] = i;
-  }
+  for (int32_t i = 0; i < n; ++i)
+    if (!anchored[i] && may_reach(tool, x0, x1, i)) out[count++] = i;
+  return count;
+}
+
+int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,
+                                 const double* x0, const double* x1, int32_t* out) {
+  int32_t count = 0;
+  for (int32_t j = 0; j < n; ++j)
+    if (may_reach(tool, x0, x1, list[j])) out[count++] = list[j];
   return count;
 }
 

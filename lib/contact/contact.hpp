@@ -36,6 +36,9 @@ SweptTool swept_tool(const Shape& shape, const sb_pose& pa, const sb_pose& pb, d
 // them in ascending order to out (room for n) and returns how many.
 int32_t contact_broad_phase(const SweptTool& tool, int32_t n, const uint8_t* anchored,
                             const double* x0, const double* x1, int32_t* out);
+// The same test over the n nodes listed (the awake set), in their order.
+int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,
+                                 const double* x0, const double* x1, int32_t* out);
 
 // Per-node projection of the count nodes listed: a node within touch (squared: touch2) of the
 // surface at the start slides to the nearest surface point if its end is inside; one that

@@ -15,26 +15,6 @@ bool tool_uses_tets(const sb_world* w, const Tool& tool) {
   return shape_min_half_width(tool.shape) < 0.75 * w->median_edge;
 }
 
-namespace {
-// contact_broad_phase's test over the listed nodes only (the awake set).
-int32_t awake_broad_phase(const SweptTool& tool, const int32_t* list, int32_t n, const double* x0,
-                          const double* x1, int32_t* out) {
-  const double* c = tool.cb;
-  int32_t count = 0;
-  for (int32_t j = 0; j < n; ++j) {
-    const int32_t i = list[j];
-    const double* xi = x1 + 3 * i;
-    const double* xo = x0 + 3 * i;
-    const double dx = xi[0] - c[0], dy = xi[1] - c[1], dz = xi[2] - c[2];
-    const double mx = xi[0] - xo[0], my = xi[1] - xo[1], mz = xi[2] - xo[2];
-    const double reach = tool.reach + std::sqrt(mx * mx + my * my + mz * mz);
-    if (dx * dx + dy * dy + dz * dz > reach * reach) continue;
-    out[count++] = i;
-  }
-  return count;
-}
-}  // namespace
-
 ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const double* x0,
                            double* x1, double* v1) {
   ContactCheck check;
@@ -74,7 +54,7 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
     // may reach was woken before the step (core/sleep.hpp).
     const int32_t near =
         w->awake_pass
-            ? awake_broad_phase(st, w->awake.data(), w->awake_count, x0, x1, candidates)
+            ? contact_broad_phase_list(st, w->awake.data(), w->awake_count, x0, x1, candidates)
             : contact_broad_phase(st, topo.node_count, w->fixed.data(), x0, x1, candidates);
     int32_t count = contact_project_nodes(st, touch2, candidates, near, x0, x1, v1, held, normals);
     if (tool_uses_tets(w, tool)) {

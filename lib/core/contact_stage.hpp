@@ -24,7 +24,4 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
 // True when the tool uses tet contact (explicitly, or automatically for thin tools).
 bool tool_uses_tets(const sb_world* w, const Tool& tool);
 
-// True when the tool uses tet contact (explicitly, or automatically for thin tools).
-bool tool_uses_tets(const sb_world* w, const Tool& tool);
-
 }  // namespace sb
