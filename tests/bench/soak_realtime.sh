@@ -27,7 +27,8 @@ before=$(read_cpu)
 stress-ng --cpu 2 --timeout "$((seconds + 30))s" --quiet &
 stress_pid=$!
 sleep 2
-"$bench" --seconds "$seconds" --runs "$runs" --csv "$tmp/soak.csv" | tee "$results/soak_realtime.log"
+"$bench" --seconds "$seconds" --runs "$runs" --csv "$tmp/soak.csv" | sed "s|$tmp/||g" |
+  tee "$results/soak_realtime.log"
 after=$(read_cpu)
 kill "$stress_pid" 2>/dev/null || true
 wait "$stress_pid" 2>/dev/null || true

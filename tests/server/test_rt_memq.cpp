@@ -141,7 +141,9 @@ static void test_memq_realtime_press_breaks(void**) {
   std::printf("real-time press: %zu forces, peak %.3f N at %zu, then down to %.3f N, %lld splits\n",
               f.size(), peak, at_peak, after, (long long)c.fracture_splits());
   assert_true(double(f.size()) > 0.7 * double(sent));  // a force for (nearly) every pose
-  assert_true(f[at_peak / 4].magnitude() < f[at_peak / 2].magnitude());
+  // The force grows as the sphere presses in. (Not up to the peak: the block gives way once
+  // near a third of the way, 1.7 -> 1.3 N, before the deeper press reaches the peak.)
+  assert_true(f[at_peak / 8].magnitude() < f[at_peak / 4].magnitude());
   assert_true(peak > 1.0);
   assert_true(after < 0.8 * peak);
   assert_true(c.fracture_splits() > 0);
