@@ -22,14 +22,52 @@ command -v stress-ng >/dev/null || apt-get install -y -q stress-ng >/dev/null
 read_cpu() { awk '/^cpu /{print $2, $3, $4, $5, $6, $7, $8, $9}' /proc/stat; }
 
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"; [ -n "${stress_pid:-}" ] && kill "$stress_pid" 2>/dev/null || true' EXIT
+trap 'rm -rf "$tmp"; [ -n "${stress_pid:-}" ] && kill "$stress_pid" 2>/dev/null || true;
+  [ -n "${sampler_pid:-}" ] && kill "$sampler_pid" 2>/dev/null || true' EXIT
 before=$(read_cpu)
 stress-ng --cpu 2 --timeout "$((seconds + 30))s" --quiet &
 stress_pid=$!
+# Steal per virtual CPU, read every 10 ms for the soak's length (it stops by itself): how long
+# the longest stretches are in which the hypervisor ran nothing of ours on a CPU.
+python3 - "$((seconds + 5))" "$tmp/steal.txt" <<'PY' &
+import sys, time
+end = time.monotonic() + float(sys.argv[1])
+out = open(sys.argv[2], "w")
+def steal():
+    vals = {}
+    with open("/proc/stat") as f:
+        for line in f:
+            if line.startswith("cpu") and line[3].isdigit():
+                p = line.split()
+                vals[p[0]] = int(p[8])
+    return vals
+prev = steal()
+run = {c: 0 for c in prev}
+longest = {c: 0 for c in prev}
+bursts = {c: 0 for c in prev}
+while time.monotonic() < end:
+    time.sleep(0.01)
+    now = steal()
+    for c in now:
+        d = now[c] - prev[c]
+        if d > 0:
+            run[c] += d
+            longest[c] = max(longest[c], run[c])
+        else:
+            if run[c] >= 2:
+                bursts[c] += 1
+            run[c] = 0
+    prev = now
+for c in sorted(longest):
+    # /proc/stat counts in USER_HZ (100 a second): ticks of 10 ms
+    out.write(f"{c} longest_steal_ms {10 * longest[c]} bursts_of_20ms_or_more {bursts[c]}\n")
+PY
+sampler_pid=$!
 sleep 2
 "$bench" --seconds "$seconds" --runs "$runs" --csv "$tmp/soak.csv" | sed "s|$tmp/||g" |
   tee "$results/soak_realtime.log"
 after=$(read_cpu)
+wait "$sampler_pid" 2>/dev/null || true
 kill "$stress_pid" 2>/dev/null || true
 wait "$stress_pid" 2>/dev/null || true
 stress_pid=
@@ -52,3 +90,5 @@ PY
 echo "CPU time over the soak (both cores): see the last columns of $results/soak_realtime.csv" |
   tee -a "$results/soak_realtime.log"
 tail -n +2 "$results/soak_realtime.csv" | tee -a "$results/soak_realtime.log"
+echo "steal per virtual CPU, read every 10 ms:" | tee -a "$results/soak_realtime.log"
+tee -a "$results/soak_realtime.log" <"$tmp/steal.txt"
