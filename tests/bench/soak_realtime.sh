@@ -6,8 +6,8 @@
 # Bounded: stress-ng stops by itself after the soak (its own --timeout) and is ended by PID.
 #   bash tests/bench/soak_realtime.sh [build dir]      # about 10 minutes
 #   SB_SOAK_SECONDS=60 SB_SOAK_RUNS=tcpq-device bash tests/bench/soak_realtime.sh
-# Writes tests/bench/results/soak_realtime.csv (bench_realtime's row per run, the load's
-# columns added) and soak_realtime.log.
+# Writes tests/bench/results/soak_realtime_<seconds>s.csv (bench_realtime's row per run, the load's
+# columns and the steal readings added) and soak_realtime_<seconds>s.log.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build="${1:-build-release}"
@@ -65,7 +65,7 @@ PY
 sampler_pid=$!
 sleep 2
 "$bench" --seconds "$seconds" --runs "$runs" --csv "$tmp/soak.csv" | sed "s|$tmp/||g" |
-  tee "$results/soak_realtime.log"
+  tee "$results/soak_realtime_${seconds}s.log"
 after=$(read_cpu)
 wait "$sampler_pid" 2>/dev/null || true
 kill "$stress_pid" 2>/dev/null || true
@@ -86,9 +86,9 @@ PY
 {
   head -1 "$tmp/soak.csv" | sed 's/$/,load,cpu_user_pct,cpu_nice_pct,cpu_system_pct,cpu_idle_pct,cpu_iowait_pct,cpu_irq_pct,cpu_softirq_pct,cpu_steal_pct/'
   tail -n +2 "$tmp/soak.csv" | sed "s/\$/,stress-ng --cpu 2,$shares/"
-} >"$results/soak_realtime.csv"
-echo "CPU time over the soak (both cores): see the last columns of $results/soak_realtime.csv" |
-  tee -a "$results/soak_realtime.log"
-tail -n +2 "$results/soak_realtime.csv" | tee -a "$results/soak_realtime.log"
-echo "steal per virtual CPU, read every 10 ms:" | tee -a "$results/soak_realtime.log"
-tee -a "$results/soak_realtime.log" <"$tmp/steal.txt"
+} >"$results/soak_realtime_${seconds}s.csv"
+echo "CPU time over the soak (both cores): see the last columns of $results/soak_realtime_${seconds}s.csv" |
+  tee -a "$results/soak_realtime_${seconds}s.log"
+tail -n +2 "$results/soak_realtime_${seconds}s.csv" | tee -a "$results/soak_realtime_${seconds}s.log"
+echo "steal per virtual CPU, read every 10 ms:" | tee -a "$results/soak_realtime_${seconds}s.log"
+tee -a "$results/soak_realtime_${seconds}s.log" <"$tmp/steal.txt"
