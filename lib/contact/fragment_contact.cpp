@@ -91,6 +91,16 @@ inline void box_clear(double* a) {
 inline void box_add(double* a, const double* p) {
   for (int k = 0; k < 3; ++k) a[k] = std::min(a[k], p[k]), a[k + 3] = std::max(a[k + 3], p[k]);
 }
+// Bounds of tet t's four corners.
+inline void tet_bounds(const Topology& topo, const double* x, int32_t t, double box[6]) {
+  box_clear(box);
+  for (int k = 0; k < 4; ++k) box_add(box, x + 3 * topo.tet_nodes[4 * size_t(t) + k]);
+}
+// The point of triangle q with barycentric weights w.
+inline void point_of(const double* x, const int32_t q[3], const double w[3], double out[3]) {
+  for (int k = 0; k < 3; ++k)
+    out[k] = w[0] * x[3 * q[0] + k] + w[1] * x[3 * q[1] + k] + w[2] * x[3 * q[2] + k];
+}
 
 // Cell index along one axis, clamped so that far-away nodes cannot overflow.
 inline int64_t cell_of(double v, double inv_cell) {
@@ -112,7 +122,7 @@ void FragmentContact::reserve(int32_t node_capacity, int32_t tet_total) {
   overlap.resize(6 * t, 0.0);
   nodes.resize(n, 0);
   inner.resize(n, 0);
-  tets.resize(t, 0);
+  order.resize(t, 0);
   tet_stamp.assign(t, 0);
   tet_faces.resize(t, 0);
   faces_stamp.assign(t, 0);
@@ -162,7 +172,7 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
     const int32_t f = fc.node_fragment[size_t(n)];
     if (f >= 0) box_add(bounds + 6 * f, x1 + 3 * n);
   }
-  int32_t* order = fc.tets.data();  // the tets list is free until step 2
+  int32_t* order = fc.order.data();
   for (int32_t f = 0; f < F; ++f) order[f] = f;
   std::sort(order, order + F, [&](int32_t a, int32_t b) {
     return bounds[6 * a] < bounds[6 * b] || (bounds[6 * a] == bounds[6 * b] && a < b);
@@ -193,7 +203,7 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
   const double reach = fc.reach, inv_cell = 1 / reach;
   const uint32_t mask = uint32_t(fc.head.size() - 1);
   const int32_t entry_capacity = int32_t(fc.entry_tet.size());
-  int32_t candidates = 0, tet_count = 0, entries = 0, used = 0, dropped = 0;
+  int32_t candidates = 0, entries = 0, used = 0, dropped = 0;
   for (int32_t n = 0; n < topo.node_count; ++n) {
     const int32_t f = fc.node_fragment[size_t(n)];
     if (f < 0 || box_empty(overlap + 6 * f) || !in_box(overlap + 6 * f, x1 + 3 * n, reach))
@@ -204,10 +214,8 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
       const int32_t t = c >> 2;
       if (fc.tet_stamp[size_t(t)] == stamp) continue;
       fc.tet_stamp[size_t(t)] = stamp;
-      fc.tets[size_t(tet_count++)] = t;
       double box[6];
-      box_clear(box);
-      for (int k = 0; k < 4; ++k) box_add(box, x1 + 3 * topo.tet_nodes[4 * size_t(t) + k]);
+      tet_bounds(topo, x1, t, box);
       const int64_t i0 = cell_of(box[0], inv_cell), i1 = cell_of(box[3], inv_cell);
       const int64_t j0 = cell_of(box[1], inv_cell), j1 = cell_of(box[4], inv_cell);
       const int64_t k0 = cell_of(box[2], inv_cell), k1 = cell_of(box[5], inv_cell);
@@ -255,8 +263,7 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
   };
   auto near_box = [&](int32_t t, const double* p, double margin) {
     double box[6];
-    box_clear(box);
-    for (int k = 0; k < 4; ++k) box_add(box, x1 + 3 * topo.tet_nodes[4 * size_t(t) + k]);
+    tet_bounds(topo, x1, t, box);
     return in_box(box, p, margin);
   };
   for (int pass = 0; pass < kPasses; ++pass) {
@@ -294,9 +301,7 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
           for (int k = 0; k < 3; ++k) x.q[k] = tn[kFaceCorners[f][k]];
           closest_on_triangle(xp, x1 + 3 * x.q[0], x1 + 3 * x.q[1], x1 + 3 * x.q[2], x.w);
           double d[3];
-          for (int k = 0; k < 3; ++k)
-            x.c[k] = x.w[0] * x1[3 * x.q[0] + k] + x.w[1] * x1[3 * x.q[1] + k] +
-                     x.w[2] * x1[3 * x.q[2] + k];
+          point_of(x1, x.q, x.w, x.c);
           sub3(x.c, xp, d);
           x.d2 = dot3(d, d);
           int32_t at = std::min(exit_count, kChoices - 1);
@@ -335,11 +340,8 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
       // face instead.
       double dir[3], gap;
       const double dist = std::sqrt(best_d2);
-      if (best_q[0] >= 0 && dist > 1e-3 * skin) {
-        double c[3];
-        for (int k = 0; k < 3; ++k)
-          c[k] = best_w[0] * x1[3 * best_q[0] + k] + best_w[1] * x1[3 * best_q[1] + k] +
-                 best_w[2] * x1[3 * best_q[2] + k];
+      if (chosen >= 0 && dist > 1e-3 * skin) {
+        const double* c = exits[chosen].c;  // nothing has moved since it was found
         for (int k = 0; k < 3; ++k) dir[k] = (c[k] - xp[k]) / dist;
         gap = -dist;
       } else {
@@ -350,9 +352,7 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
         for (int k = 0; k < 3; ++k) best_q[k] = tn[kFaceCorners[f][k]], dir[k] = nrm[f][k];
         double c[3], d[3];
         closest_on_triangle(xp, x1 + 3 * best_q[0], x1 + 3 * best_q[1], x1 + 3 * best_q[2], best_w);
-        for (int k = 0; k < 3; ++k)
-          c[k] = best_w[0] * x1[3 * best_q[0] + k] + best_w[1] * x1[3 * best_q[1] + k] +
-                 best_w[2] * x1[3 * best_q[2] + k];
+        point_of(x1, best_q, best_w, c);
         sub3(xp, c, d);
         gap = dot3(dir, d);
       }

@@ -46,7 +46,7 @@ struct FragmentContact {
   std::vector<double> overlap;     // (6 x tets) per fragment: bounds of its overlaps with others
   std::vector<int32_t> nodes;      // (node_capacity) candidate nodes
   std::vector<uint8_t> inner;      // (node_capacity) per candidate: inside its own overlap bounds
-  std::vector<int32_t> tets;       // (tets) candidate tets
+  std::vector<int32_t> order;      // (tets) fragments in the order of their bounds' low x
   std::vector<int32_t> tet_stamp;  // (tets) stamp of the step that took the tet
   int32_t stamp = 0;
   std::vector<int32_t> head;        // (buckets, a power of two) first entry, -1 when empty
