@@ -77,6 +77,23 @@ sb_world* make_world(const Case& c, int32_t* tool) {
   return w;
 }
 
+// Steps w `steps` times one at a time, each step's wall time (µs) into t; returns the mean share
+// of nodes awake over those steps.
+double time_steps(sb_world* w, int steps, std::vector<double>& t) {
+  double asleep = 0;
+  for (int k = 0; k < steps; ++k) {
+    const auto a = Clock::now();
+    check(sb_world_step(w, 1));
+    t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
+    sb_stats st;
+    check(sb_world_get_stats(w, &st));
+    asleep += st.sleeping_nodes;
+  }
+  sb_counts cn;
+  check(sb_world_get_counts(w, &cn));
+  return 1.0 - asleep / steps / cn.nodes;
+}
+
 // The baseline: the plainest loop over the springs of eq. 5, on the same mesh.
 double baseline_us(const sb_world* w, int reps) {
   sb_counts c;
@@ -220,18 +237,7 @@ void bench_awake_sweep(FILE* csv, int repeats) {
           sb_world* w = make_world(c, &tool);
           const int steps = big ? 100 : 1000;
           std::vector<double> t;
-          double asleep = 0;
-          for (int k = 0; k < steps; ++k) {
-            const auto a = Clock::now();
-            check(sb_world_step(w, 1));
-            t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
-            sb_stats st;
-            check(sb_world_get_stats(w, &st));
-            asleep += st.sleeping_nodes;
-          }
-          sb_counts cn;
-          check(sb_world_get_counts(w, &cn));
-          awake.push_back(1.0 - asleep / steps / cn.nodes);
+          awake.push_back(time_steps(w, steps, t));
           per_step.push_back(median(t));
           sb_world_destroy(w);
         }
@@ -292,18 +298,7 @@ int main(int argc, char** argv) {
       check(sb_world_get_stats(w, &st0));
       const int steps = c.nx >= 40 ? 100 : 1000;
       std::vector<double> t;
-      double asleep = 0;
-      for (int k = 0; k < steps; ++k) {
-        const auto a = Clock::now();
-        check(sb_world_step(w, 1));
-        t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - a).count());
-        sb_stats st;
-        check(sb_world_get_stats(w, &st));
-        asleep += st.sleeping_nodes;
-      }
-      sb_counts cn;
-      check(sb_world_get_counts(w, &cn));
-      awake.push_back(1.0 - asleep / steps / cn.nodes);
+      awake.push_back(time_steps(w, steps, t));
       std::sort(t.begin(), t.end());
       per_step.push_back(t[t.size() / 2]);
       p90s.push_back(t[t.size() * 9 / 10]);
