@@ -680,7 +680,7 @@ sb_status sb_world_set_rest_lengths(sb_world* world, const double* rest_lengths,
                   "sb_world_set_rest_lengths: rest_lengths[%d] = %g must be finite and > 0", s,
                   rest_lengths[s]);
   copy_bytes(t.spring_rest.data(), rest_lengths, sizeof(double) * size_t(spring_count));
-  world->active_dirty = true;  // the force pass's copy of the rest lengths
+  world->listed_values_stale = true;  // the force pass's copy of the rest lengths
   sleep_wake_all(world);
   return SB_OK;
 }

@@ -75,7 +75,8 @@ bool sleep_use_awake_pass(const sb_world* w) {
   // Past that share of awake nodes the lists save too little: the pass over every spring and
   // tet is used (the implicit integrator's solve always runs over every node).
   const double share = g_awake_pass_share.load(std::memory_order_relaxed);
-  return w->def.sleep_speed > 0 && w->def.integrator != SB_INTEGRATOR_IMPLICIT_EULER &&
+  return w->def.sleep_speed > 0 && !w->sleep_suspended &&
+         w->def.integrator != SB_INTEGRATOR_IMPLICIT_EULER &&
          (share >= 1 || double(w->awake_count) < share * double(w->topo.node_count));
 }
 
@@ -162,24 +163,46 @@ void gather_lists(sb_world* w) {
     }
   }
   w->active_tet_count = m;
-  w->active_dirty = true;  // the lists no longer hold the static (anchor) filter
+  w->listed_values_stale = true;  // new lists: their rest lengths and k copied below
   w->gathered_awake = w->awake_version;
   w->gathered_topology = w->topology_version;
   w->asleep_since_gather = 0;
   w->woken_since_gather = 0;
 }
 
-// Node b woke since the lists were gathered: true when the lists still serve (b was awake
-// then, or a border sleeper, whose springs are all listed: its tets without a listed awake
-// corner are appended), false when they must be gathered again. A woken border sleeper's own
-// sleeping neighbours become border sleepers whose force is not whole until the next
-// gathering; the woken ones are a batch (sleep_gather_awake), and a neighbour that moves faster
-// than sleep_speed has them judged by their whole force anyway (sleep_stage).
-bool lists_take_woken(sb_world* w, int32_t b) {
+// Node b woke since the lists were gathered: its springs and tets that are not listed yet are
+// appended, so the lists serve on (no gathering again over the awake set for a wake). Listed
+// already: a spring with an end that was awake at the gathering or woken since (state 1) or a
+// border sleeper (2, all of whose springs are listed); a tet with a corner in state 1. So b's
+// springs to nodes in state 0 or 3 and its tets without a corner in state 1 are appended, each
+// once (b is state 1 from then on), and the nodes they reach are zeroed from then on
+// (touched_list). Its sleeping neighbours then have a partial force until the next gathering;
+// one that a moving neighbour could push is judged by its whole spring force anyway
+// (sleep_stage), and the woken ones count toward the batch that gathers again.
+void lists_take_woken(sb_world* w, int32_t b) {
   uint8_t* state = w->gather_state.data();
-  if (state[b] == 1) return true;
-  if (state[b] != 2) return false;
+  if (state[b] == 1) {
+    // awake at the gathering, asleep since, awake again: the lists are as they were
+    if (w->asleep_since_gather > 0) --w->asleep_since_gather;
+    return;
+  }
   const Topology& t = w->topo;
+  int32_t n = w->active_count, nt = w->touched_count;
+  if (state[b] != 2) {
+    if (state[b] == 0) w->touched_list[size_t(nt++)] = b;
+    for (int32_t e = t.node_first_end[size_t(b)]; e >= 0; e = t.end_next[size_t(e)]) {
+      const int32_t o = other_end(t, e);
+      if (state[o] == 1 || state[o] == 2) continue;
+      const int32_t s = e >> 1;
+      w->active_ids[size_t(n)] = s;
+      w->active_ends[size_t(2 * n)] = t.spring_nodes[size_t(2 * s)];
+      w->active_ends[size_t(2 * n + 1)] = t.spring_nodes[size_t(2 * s + 1)];
+      w->active_rest[size_t(n)] = t.spring_rest[size_t(s)];
+      w->active_k[size_t(n)] = t.spring_k[size_t(s)];
+      ++n;
+      if (state[o] == 0) state[o] = 3, w->touched_list[size_t(nt++)] = o;
+    }
+  }
   int32_t m = w->active_tet_count;
   for (int32_t c = t.node_first_corner[size_t(b)]; c >= 0; c = t.corner_next[size_t(c)]) {
     const int32_t* tn = &t.tet_nodes[size_t(4 * (c >> 2))];
@@ -187,34 +210,40 @@ bool lists_take_woken(sb_world* w, int32_t b) {
     for (int q = 0; q < 4; ++q) w->active_tet_nodes[size_t(4 * m + q)] = tn[q];
     w->active_tet_ids[size_t(m++)] = c >> 2;
   }
+  w->active_count = n;
+  w->touched_count = nt;
   w->active_tet_count = m;
   state[b] = 1;
   ++w->woken_since_gather;
-  return true;
 }
 
 }  // namespace
 
 void sleep_gather_awake(sb_world* w) {
   // Nodes fallen asleep since the last gathering are listed still (their springs computed for
-  // nothing, held all the same), and border sleepers woken since are appended, until a batch of
-  // both has gathered: an eighth of the awake set.
+  // nothing, held all the same) until a batch of them has gathered, an eighth of the awake set;
+  // nodes woken since are appended (lists_take_woken), and gathered again after four batches,
+  // so that their sleeping neighbours become border sleepers again.
   const int32_t batch = std::max<int32_t>(16, w->awake_count / 8);
   if (w->gathered_awake != w->awake_version || w->gathered_topology != w->topology_version ||
-      w->asleep_since_gather + w->woken_since_gather > batch)
+      w->asleep_since_gather > batch || w->woken_since_gather > 4 * batch)
     gather_lists(w);
-  // Every step: the listed springs' rest length and k from the topology (they may change
-  // without a change of topology: plasticity, a new def), and zero forces wherever the pass
-  // adds them (every corner of a listed tet is an end of a listed spring). Fracture reads the
-  // force at both ends of a spring it splits, so the touched sleepers are zeroed too.
+  // The listed springs' rest length and k from the topology, when they may have changed
+  // without a change of topology (plasticity, set_rest_lengths, a new def) or were gathered.
   const Topology& t = w->topo;
-  const int32_t* ids = w->active_ids.data();
-  double* rest = w->active_rest.data();
-  double* k = w->active_k.data();
-  for (int32_t j = 0; j < w->active_count; ++j) {
-    rest[j] = t.spring_rest[size_t(ids[j])];
-    k[j] = t.spring_k[size_t(ids[j])];
+  if (w->listed_values_stale) {
+    const int32_t* ids = w->active_ids.data();
+    double* rest = w->active_rest.data();
+    double* k = w->active_k.data();
+    for (int32_t j = 0; j < w->active_count; ++j) {
+      rest[j] = t.spring_rest[size_t(ids[j])];
+      k[j] = t.spring_k[size_t(ids[j])];
+    }
+    w->listed_values_stale = false;
   }
+  // Every step: zero forces wherever the pass adds them (every corner of a listed tet is an end
+  // of a listed spring). Fracture reads the force at both ends of a spring it splits, so the
+  // touched sleepers are zeroed too.
   double* f = w->f.data();
   for (int32_t j = 0; j < w->touched_count; ++j) {
     double* fi = f + 3 * w->touched_list[size_t(j)];
@@ -229,6 +258,9 @@ void sleep_forget_lists(sb_world* w) {
 void sleep_wake_near_tools(sb_world* w, double sweep_limit) {
   if (!(w->def.sleep_speed > 0) || w->sleeping == 0 || w->grid_head.empty()) return;
   const double margin = w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
+  // The last awake pass's lists take the woken nodes, as in sleep_stage.
+  const bool lists_serve = w->awake_pass && w->gathered_awake == w->awake_version &&
+                           w->gathered_topology == w->topology_version;
   for (const Tool& tool : w->tools) {
     if (!tool.alive) continue;
     // The segment the tool's centre sweeps in the coming step (its new pose alone after a
@@ -269,11 +301,15 @@ void sleep_wake_near_tools(sb_world* w, double sweep_limit) {
               const double r = p[d] - p0[d] - u * seg[d];
               d2 += r * r;
             }
-            if (d2 <= reach * reach) node_wake(w, i);
+            if (d2 <= reach * reach) {
+              node_wake(w, i);
+              if (lists_serve) lists_take_woken(w, i);
+            }
             i = next;
           }
         }
   }
+  if (lists_serve) w->gathered_awake = w->awake_version;
 }
 
 void sleep_stage(sb_world* w) {
@@ -286,16 +322,32 @@ void sleep_stage(sb_world* w) {
   // A node is near a tool when it is within the tool's bounds plus the margin plus the tool's
   // last motion: it stays awake (sleepers a tool comes near are woken before the step that
   // brings it, sleep_wake_near_tools).
+  double reach2[kMaxToolsNear];
+  const int32_t tools_near = std::min<int32_t>(kMaxToolsNear, int32_t(w->tools.size()));
+  for (int32_t j = 0; j < tools_near; ++j) {
+    const Tool& t = w->tools[size_t(j)];
+    double m2 = 0;
+    for (int k = 0; k < 3; ++k) m2 += t.last_motion[k] * t.last_motion[k];
+    const double reach = shape_bounding_radius(t.shape) + margin + std::sqrt(m2);
+    reach2[j] = t.alive ? reach * reach : -1;
+  }
   auto near_tool = [&](const double* p) {
-    for (const Tool& t : w->tools) {
+    for (int32_t j = 0; j < int32_t(w->tools.size()); ++j) {
+      const Tool& t = w->tools[size_t(j)];
       if (!t.alive) continue;
-      double d2 = 0, m2 = 0;
+      double d2 = 0;
       for (int k = 0; k < 3; ++k) {
         const double d = p[k] - t.pose.position[k];
-        d2 += d * d, m2 += t.last_motion[k] * t.last_motion[k];
+        d2 += d * d;
       }
-      const double reach = shape_bounding_radius(t.shape) + margin + std::sqrt(m2);
-      if (d2 <= reach * reach) return true;
+      double r2 = j < tools_near ? reach2[j] : 0;
+      if (j >= tools_near) {
+        double m2 = 0;
+        for (int k = 0; k < 3; ++k) m2 += t.last_motion[k] * t.last_motion[k];
+        const double reach = shape_bounding_radius(t.shape) + margin + std::sqrt(m2);
+        r2 = reach * reach;
+      }
+      if (d2 <= r2) return true;
     }
     return false;
   };
@@ -314,6 +366,39 @@ void sleep_stage(sb_world* w) {
   };
   auto speed_gain2 = [&](int32_t i) { return gain2_of(i, &w->f[size_t(3 * i)]); };
   const double thr2 = thr * thr;
+  const double* v = w->vel();
+  // Whether awake node i is quiet now: slow, no force that would speed it past sleep_speed
+  // within sleep_time, away from every tool.
+  auto quiet_now = [&](int32_t i) {
+    const double* vi = v + 3 * i;
+    const double v2 = vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2];
+    return v2 < thr2 && speed_gain2(i) < thr2 && !near_tool(x + 3 * i);
+  };
+  // Suspended (see the end of this function): nothing per node until the hold is nearly over,
+  // then quiet counts over the last sleep_time; sleeping engages again when enough nodes could
+  // sleep, else the hold doubles.
+  const int64_t hold = w->sleep_hold > 0 ? w->sleep_hold : 2 * int64_t(quiet_steps);
+  ++w->sleep_mode_steps;
+  if (w->sleep_suspended) {
+    const int64_t count_from = hold - quiet_steps;
+    if (w->sleep_mode_steps < count_from) return;
+    int32_t ready = 0;
+    for (int32_t j = 0; j < w->awake_count; ++j) {
+      const int32_t i = w->awake[size_t(j)];
+      int32_t& q = w->quiet[size_t(i)];
+      if (w->sleep_mode_steps == count_from) q = 0;
+      q = quiet_now(i) ? std::min(q + 1, quiet_steps) : 0;
+      ready += q >= quiet_steps;
+    }
+    if (w->sleep_mode_steps < hold) return;
+    if (double(ready) >= kSleepEngageShare * double(w->awake_count)) {
+      w->sleep_suspended = false;  // the ready nodes fall asleep at the next stage
+    } else {
+      w->sleep_hold = std::min(2 * hold, kSleepMaxHold * 2 * int64_t(quiet_steps));
+    }
+    w->sleep_mode_steps = 0;
+    return;
+  }
   // The border sleepers of this step's force pass have their whole force: a push wakes them.
   // (Judged first: a node falling asleep below has no whole force yet.)
   const int32_t judged = w->awake_count;
@@ -324,7 +409,7 @@ void sleep_stage(sb_world* w) {
                      w->gathered_topology == w->topology_version;
   auto wake = [&](int32_t i) {
     node_wake(w, i);
-    lists_serve = lists_serve && lists_take_woken(w, i);
+    if (lists_serve) lists_take_woken(w, i);
   };
   for (int32_t j = 0; j < w->border_count; ++j) {
     const int32_t b = w->border_list[size_t(j)];
@@ -355,18 +440,30 @@ void sleep_stage(sb_world* w) {
   if (lists_serve) w->gathered_awake = w->awake_version;
   // The nodes awake before those wakes, from the end: one falling asleep swaps the last
   // (judged already, or just woken and left for the next step) into its slot.
-  const double* v = w->vel();
   for (int32_t j = judged - 1; j >= 0; --j) {
     const int32_t i = w->awake[size_t(j)];
-    const double* p = x + 3 * i;
-    const double* vi = v + 3 * i;
-    const double v2 = vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2];
-    if (!(v2 < thr2 && speed_gain2(i) < thr2) || near_tool(p)) {
+    if (!quiet_now(i)) {
       w->quiet[size_t(i)] = 0;
       continue;
     }
     if (++w->quiet[size_t(i)] < quiet_steps) continue;
     node_fall_asleep(w, i);
+  }
+  // Sleeping that does not pay: the force pass ran over every spring, or over lists that hold
+  // more than kSleepSuspendSpringShare of them (the lists and the judging then cost more than
+  // the sleepers save). Every sleeper wakes and sleeping is suspended for the hold; a hold
+  // that ends in a suspension again within four holds doubles (up to kSleepMaxHold), one that
+  // lasts longer starts again from twice sleep_time.
+  const bool pays = w->awake_pass && double(w->active_count) <=
+                                         kSleepSuspendSpringShare * double(w->topo.spring_count);
+  if (w->sleep_mode_steps >= hold && !pays) {
+    for (int32_t i = 0; i < w->topo.node_count && w->sleeping > 0; ++i)
+      if (w->asleep[size_t(i)]) node_wake(w, i);
+    w->sleep_hold = w->sleep_mode_steps < 4 * hold
+                        ? std::min(2 * hold, kSleepMaxHold * 2 * int64_t(quiet_steps))
+                        : 0;
+    w->sleep_suspended = true;
+    w->sleep_mode_steps = 0;
   }
 }
 

@@ -112,7 +112,7 @@ void stage_plastic(sb_world* w) {
   const int32_t changed =
       plastic_flow(topo.spring_count, topo.spring_nodes.data(), topo.spring_rest0.data(),
                    topo.spring_rest.data(), w->pos(), p);
-  if (changed > 0 && w->active_count >= 0) w->active_dirty = true;  // its copy of rest lengths
+  if (changed > 0) w->listed_values_stale = true;  // the awake pass's copy of rest lengths
 }
 
 sb_status scratch_too_small(const sb_world* w, const char* stage) {
@@ -138,7 +138,6 @@ sb_status world_step(sb_world* w) {
       sleep_gather_awake(w);
     } else {
       w->active_count = -1;
-      w->active_dirty = true;
       sleep_forget_lists(w);
     }
   } else {

@@ -32,7 +32,7 @@ void world_refresh_constants(sb_world* w) {
       k = k == topo.paper_k ? w->def.spring_k : k * scale;
     }
     topo.paper_k = w->def.spring_k;
-    w->active_dirty = true;
+    w->listed_values_stale = true;
   }
   for (int32_t i = 0; i < topo.node_count; ++i) node_refresh_coefficients(w, i);
   w->coef_h = w->def.dt / w->def.substeps;
@@ -250,7 +250,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     return fail(oom ? SB_ERR_NOMEM : SB_ERR_INTERNAL, "%s: %s adding %d nodes and %d tets", what,
                 oom ? "out of memory" : e.what(), mesh.node_count(), mesh.tet_count());
   }
-  w->active_dirty = true;
+  w->listed_values_stale = true;
   ++w->topology_version;
   world_refresh_constants(w);
   return SB_OK;

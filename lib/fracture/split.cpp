@@ -52,7 +52,7 @@ int32_t split_by(sb_world* w, int32_t p, Moves moves) {
   }
   node_init(w, q, w->anchored[size_t(p)]);
   node_wake(w, p);
-  w->active_dirty = true;  // spring indices and ends change below
+  w->listed_values_stale = true;  // spring indices and ends change below
   topo.node_first_corner[size_t(q)] = -1;
   topo.node_first_end[size_t(q)] = -1;
 

@@ -79,6 +79,10 @@ uint64_t world_state_hash(const sb_world* w) {
   mix_array(w->anchored, n);
   mix_array(w->asleep, n);
   mix_array(w->quiet, n);
+  if (w->def.sleep_speed > 0) {  // (not mixed with sleeping off, where they never change)
+    const int64_t mode[3] = {int64_t(w->sleep_suspended), w->sleep_mode_steps, w->sleep_hold};
+    mix(mode, sizeof mode);
+  }
   // Topology, incidence lists included: their order decides how later splits go.
   mix_array(t.tet_nodes, c);
   mix_array(t.corner_mass, c);

@@ -81,11 +81,6 @@ void set_flags(sb_world* w, int32_t i, bool anchored, bool asleep) {
   } else if (w->fixed[n] != was_fixed || w->asleep[n] != was_asleep) {
     ++w->awake_version;
   }
-  if (asleep && !was_asleep && !anchored) {
-    ++w->asleep_pending;  // falling asleep may wait for the next batch rebuild of the lists
-  } else if (bool(w->fixed[n]) != was_fixed || asleep != was_asleep) {
-    w->active_dirty = true;  // anything that starts a node moving cannot wait
-  }
 }
 
 }  // namespace
@@ -93,7 +88,6 @@ void set_flags(sb_world* w, int32_t i, bool anchored, bool asleep) {
 void node_set_anchored(sb_world* w, int32_t i, bool anchored) {
   w->quiet[size_t(i)] = 0;
   set_flags(w, i, anchored, false);
-  w->active_dirty = true;
   if (anchored) hold_still(w, i), sync_buffers(w, i);
 }
 
@@ -115,7 +109,6 @@ void node_init(sb_world* w, int32_t i, bool anchored) {
   w->asleep[n] = 0;
   w->fixed[n] = uint8_t(anchored);
   w->quiet[n] = 0;
-  w->active_dirty = true;
   w->awake_slot[n] = -1;
   w->grid_cell[n] = -1;
   awake_update(w, i);

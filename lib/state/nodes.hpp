@@ -1,6 +1,7 @@
 // The one place that writes a node's flags and derived constants, so that the invariants
 //   fixed = anchored or asleep,   sleeping = number of nodes asleep,
-//   any change of which nodes move marks the sleeping lists for rebuilding (active_dirty)
+//   any change of which nodes move but falling asleep bumps awake_version (the awake pass's
+//   lists follow it)
 // hold wherever a node is anchored, freed, put to sleep, woken or made by a split.
 #pragma once
 #include <cstdint>

@@ -63,6 +63,9 @@ struct sb_world {
   std::vector<uint8_t> fixed;     // (node_capacity) anchored or asleep: not integrated
   std::vector<int32_t> quiet;     // (node_capacity) consecutive quiet steps
   int32_t sleeping = 0;           // nodes asleep
+  bool sleep_suspended = false;   // sleeping does not pay now (core/sleep.hpp)
+  int64_t sleep_mode_steps = 0;   // sleep stages since sleeping was last suspended or engaged
+  int64_t sleep_hold = 0;         // the stages the current mode lasts at least (0: 2 sleep_time)
   // Springs with an awake end, as the force pass's list when some nodes sleep.
   std::vector<int32_t> active_ends;       // (2 x spring_capacity)
   std::vector<double> active_rest;        // (spring_capacity)
@@ -71,8 +74,9 @@ struct sb_world {
   std::vector<int32_t> active_tet_nodes;  // (4 x tets) tets with a node that is not fixed
   std::vector<int32_t> active_tet_ids;    // (tets) their tet indices
   int32_t active_tet_count = 0;
-  bool active_dirty = true;
-  int32_t asleep_pending = 0;  // nodes asleep since the lists were built
+  // A spring's rest length or k may have changed since the awake pass's lists copied them
+  // (plastic flow, set_rest_lengths, a new spring_k, a split, a new body): copied again.
+  bool listed_values_stale = true;
   // Sleeping on: the awake nodes (neither anchored nor asleep), kept by state/nodes.cpp in O(1)
   // a change (swap-remove, as Box2D's awake island list), so a step can walk them alone.
   std::vector<int32_t> awake;       // (node_capacity) the awake nodes, in no particular order

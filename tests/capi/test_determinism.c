@@ -9,9 +9,9 @@
 #define EXPECTED_HASH UINT64_C(0x852acded84ddd2df)
 #define EXPECTED_SPLITS 521
 /* The same scene with sleeping on (sleep_speed 1e-3: the step over the awake set, nodes falling
- * asleep and waking through the run). */
-#define EXPECTED_HASH_SLEEPING UINT64_C(0x3b8e86f3967b3b89)
-#define EXPECTED_SPLITS_SLEEPING 540
+ * asleep and waking, then sleeping suspended when it no longer pays). */
+#define EXPECTED_HASH_SLEEPING UINT64_C(0xb849cf3ad4134fdd)
+#define EXPECTED_SPLITS_SLEEPING 504
 
 #include <inttypes.h>
 #include <stdarg.h>
@@ -28,7 +28,7 @@
 typedef struct run_result {
   uint64_t hash;
   int64_t splits;
-  int32_t nodes, fragments, sleeping;
+  int32_t nodes, fragments, sleeping, most_asleep;
 } run_result;
 
 /* The paper's Fig. 5: the 10 x 10 x 5 block, bottom anchored, the default sphere from 8 cm
@@ -46,14 +46,17 @@ static run_result paper_sphere_run(double sleep_speed) {
   tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = 0.08;
   int32_t id = -1;
   CHECK(sb_tool_create(w, &tool, &id));
+  run_result r;
+  sb_stats stats;
+  r.most_asleep = 0;
   for (int step = 1; step <= 300; ++step) {
     sb_pose pose = tool.pose;
     pose.position[2] = 0.08 - 0.0002 * step;
     CHECK(sb_tool_set_pose(w, id, &pose));
     CHECK(sb_world_step(w, 1));
+    CHECK(sb_world_get_stats(w, &stats));
+    if (stats.sleeping_nodes > r.most_asleep) r.most_asleep = stats.sleeping_nodes;
   }
-  run_result r;
-  sb_stats stats;
   sb_counts counts;
   CHECK(sb_world_get_stats(w, &stats));
   CHECK(sb_world_get_counts(w, &counts));
@@ -87,12 +90,16 @@ static void test_paper_sphere_hash_sleeping(void** state) {
   (void)state;
   const run_result a = paper_sphere_run(1e-3);
   print_message("paper sphere, sleeping on, 300 steps: hash 0x%016" PRIx64
-                ", %lld splits, %d nodes, %d fragments, %d asleep at the end\n",
-                a.hash, (long long)a.splits, (int)a.nodes, (int)a.fragments, (int)a.sleeping);
+                ", %lld splits, %d nodes, %d fragments, up to %d asleep, %d at the end\n",
+                a.hash, (long long)a.splits, (int)a.nodes, (int)a.fragments, (int)a.most_asleep,
+                (int)a.sleeping);
   const run_result b = paper_sphere_run(1e-3);
   assert_true(a.hash == b.hash);
   assert_true(a.splits > 0);
-  assert_true(a.sleeping > 0); /* the run exercises sleeping */
+  /* The run exercises sleeping: nodes fall asleep, then the sphere's crater wakes so much of
+   * the block that sleeping no longer pays and is suspended (every node awake at the end). */
+  assert_true(a.most_asleep > 500);
+  assert_true(a.sleeping == 0);
   if (a.hash != EXPECTED_HASH_SLEEPING || a.splits != EXPECTED_SPLITS_SLEEPING)
     fail_msg(
         "not the committed values; if the physics changed on purpose, paste these:\n"

@@ -315,6 +315,71 @@ static void test_neighbour_push_wakes(void**) {
   assert_true(std::fabs((z0[1] - z[1]) - (z0[0] - z[0])) < 0.05 * (z0[0] - z[0]));
 }
 
+// Sleeping that does not pay is suspended, and engages again when the body calms: the paper's
+// sphere scene (sleep_speed 1e-3) first puts most of the block to sleep; the crater then wakes
+// so much that the force pass's lists hold more than kSleepSuspendSpringShare of the springs,
+// and every node wakes (held still, nothing added to the energy) with the step over every node.
+// Once the sphere has left, the block comes to rest and sleeps again, for good (no second
+// suspension), and the hold before it re-engages is at least twice sleep_time.
+static void test_suspended_when_it_does_not_pay(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.sleep_speed = 1e-3;
+  sb_world* w = sbt::paper_world(def);
+  sb_tool_def tool = sb_default_tool_def();
+  tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = 0.08;
+  int32_t id = -1;
+  SB_CHECK(sb_tool_create(w, &tool, &id));
+  int32_t most_asleep = 0, suspended_at = -1;
+  for (int step = 1; step <= 300; ++step) {
+    sb_pose pose = tool.pose;
+    pose.position[2] = 0.08 - 0.0002 * step;
+    SB_CHECK(sb_tool_set_pose(w, id, &pose));
+    const std::vector<uint8_t> asleep_before(w->asleep.begin(),
+                                             w->asleep.begin() + w->topo.node_count);
+    SB_CHECK(sb_world_step(w, 1));
+    most_asleep = std::max(most_asleep, w->sleeping);
+    if (suspended_at < 0 && w->sleep_suspended) {
+      suspended_at = step;
+      // the sleepers woke at rest: the suspension adds no kinetic energy
+      for (size_t i = 0; i < asleep_before.size(); ++i)
+        if (asleep_before[i])
+          for (int d = 0; d < 3; ++d) assert_true(w->vel()[3 * i + size_t(d)] == 0.0);
+      // the step that suspends: the lists held too many springs
+      assert_true(double(w->force_pass_springs) >
+                  sb::kSleepSuspendSpringShare * double(w->topo.spring_count));
+      assert_int_equal(w->sleeping, 0);
+      int32_t anchored = 0;
+      for (int32_t i = 0; i < w->topo.node_count; ++i) anchored += w->anchored[size_t(i)];
+      assert_int_equal(w->awake_count, w->topo.node_count - anchored);  // every free node
+    }
+    if (w->sleep_suspended) {
+      assert_false(sb::sleep_use_awake_pass(w));
+      assert_int_equal(w->sleeping, 0);
+    }
+  }
+  std::printf("suspended at step %d (up to %d asleep before)\n", suspended_at, most_asleep);
+  assert_true(most_asleep > 500);
+  assert_true(suspended_at > 100);
+  assert_true(w->sleep_suspended);
+  // The sphere leaves; the block comes to rest and sleeps again.
+  sb_pose away = tool.pose;
+  away.position[2] = 0.5;
+  SB_CHECK(sb_tool_set_pose(w, id, &away));
+  int32_t engaged_at = -1;
+  for (int step = 1; step <= 2000 && engaged_at < 0; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    if (!w->sleep_suspended) engaged_at = step;
+  }
+  std::printf("engaged again %d steps after the sphere left\n", engaged_at);
+  assert_true(engaged_at >= 20);  // at least the hold, twice sleep_time (10 steps)
+  for (int step = 0; step < 300; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    assert_false(w->sleep_suspended);
+  }
+  assert_true(w->sleeping > w->awake_count);
+  sb_world_destroy(w);
+}
+
 // A tool within sleep_margin: a sleeper within the tool's bounding radius plus the margin of
 // the path it sweeps is awake before the step that brings the tool (created there, or jumping
 // there from afar), and the first contact's force is the one without sleeping.
@@ -462,6 +527,7 @@ int main(void) {
       cmocka_unit_test(test_sleep_independent_of_dt),
       cmocka_unit_test(test_awake_lists_follow_the_flags),
       cmocka_unit_test(test_neighbour_push_wakes),
+      cmocka_unit_test(test_suspended_when_it_does_not_pay),
       cmocka_unit_test(test_tool_within_margin_wakes),
       cmocka_unit_test(test_split_wakes),
       cmocka_unit_test(test_def_change_wakes_all),
