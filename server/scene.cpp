@@ -284,7 +284,8 @@ void parse_render(const json& r, RenderSettings& out) {
 
 void parse(const json& root, const std::string& dir, Scene& s) {
   only_keys(root, "scene",
-            {"name", "world", "body", "anchors", "tools", "duration", "render", "server"});
+            {"name", "world", "body", "anchors", "tools", "duration", "render", "server",
+             "sleep_at_start"});
   s.name = string_in(root, "name", "scene", "scene");
   s.world = sb_default_world_def();
   if (root.contains("world")) parse_world(root["world"], s.world);
@@ -391,6 +392,9 @@ void parse(const json& root, const std::string& dir, Scene& s) {
   if (root.contains("render")) parse_render(root["render"], s.render);
   s.duration = number_in(root, "duration", "scene", s.duration);
   if (!(s.duration > 0)) bad("scene.duration", "must be > 0");
+  s.sleep_at_start = bool_in(root, "sleep_at_start", "scene", false);
+  if (s.sleep_at_start && !(s.world.sleep_speed > 0))
+    bad("scene.sleep_at_start", "needs world.sleep_speed > 0 (sleeping is off)");
 }
 
 }  // namespace
@@ -475,6 +479,7 @@ bool build_world(const Scene& s, sb_world** out, std::vector<int32_t>& tool_ids,
     if (!check(sb_tool_create(w, &t.def, &id))) return false;
     tool_ids.push_back(id);
   }
+  if (s.sleep_at_start && !check(sb_world_sleep_resting(w, nullptr))) return false;
   *out = w;
   return true;
 }

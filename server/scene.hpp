@@ -46,6 +46,9 @@ struct Scene {
   std::vector<ToolScript> tools;
   double duration = 1.0;
   RenderSettings render;
+  // The body starts asleep where it is at rest (sb_world_sleep_resting, after the tools are
+  // placed): a large body costs nothing until touched, from the first step on.
+  bool sleep_at_start = false;
 };
 
 // Parses a scene file. On failure returns false with a message naming the file and the field.

@@ -405,6 +405,17 @@ sb_status sb_world_anchor_region(sb_world* world, const double lo[3], const doub
   return SB_OK;
 }
 
+sb_status sb_world_sleep_resting(sb_world* world, int32_t* out_count) {
+  SB_REQUIRE(world);
+  if (!(world->def.sleep_speed > 0))
+    return fail(SB_ERR_STATE, "sb_world_sleep_resting: sleeping is off (sleep_speed = 0)");
+  if (world->topo.tet_count == 0)
+    return fail(SB_ERR_STATE, "sb_world_sleep_resting: the world has no body yet");
+  const int32_t count = sleep_resting_nodes(world);
+  if (out_count) *out_count = count;
+  return SB_OK;
+}
+
 /* ---------------------------------------------------------------- stepping */
 
 sb_status sb_world_step(sb_world* world, int32_t steps) {

@@ -312,58 +312,91 @@ void sleep_wake_near_tools(sb_world* w, double sweep_limit) {
   if (lists_serve) w->gathered_awake = w->awake_version;
 }
 
+namespace {
+
+// A node is near a tool when it is within the tool's bounds plus the margin plus the tool's
+// last motion: it stays awake (sleepers a tool comes near are woken before the step that brings
+// it, sleep_wake_near_tools). The reach of the first kMaxToolsNear tools is computed once.
+class NearTools {
+ public:
+  NearTools(const sb_world* w, double margin) : w_(w), margin_(margin) {
+    n_ = std::min<int32_t>(kMaxToolsNear, int32_t(w->tools.size()));
+    for (int32_t j = 0; j < n_; ++j) reach2_[j] = reach2(w->tools[size_t(j)]);
+  }
+  bool operator()(const double* p) const {
+    for (int32_t j = 0; j < int32_t(w_->tools.size()); ++j) {
+      const Tool& t = w_->tools[size_t(j)];
+      if (!t.alive) continue;
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) d2 += (p[k] - t.pose.position[k]) * (p[k] - t.pose.position[k]);
+      if (d2 <= (j < n_ ? reach2_[j] : reach2(t))) return true;
+    }
+    return false;
+  }
+
+ private:
+  double reach2(const Tool& t) const {
+    double m2 = 0;
+    for (int k = 0; k < 3; ++k) m2 += t.last_motion[k] * t.last_motion[k];
+    const double reach = shape_bounding_radius(t.shape) + margin_ + std::sqrt(m2);
+    return reach * reach;
+  }
+  const sb_world* w_;
+  double margin_;
+  int32_t n_ = 0;
+  double reach2_[kMaxToolsNear];
+};
+
+// The speed node i's force f (and gravity) would give it from rest within the quiet period tau,
+// squared: tau f / (m + tau c), the damped response over tau (near f / c when damping
+// dominates). It and the quiet period are times, not steps, so sleeping means the same at any dt.
+double speed_gain2_of(const sb_world* w, int32_t i, const double* f, double tau) {
+  const double m = w->mass[size_t(i)];
+  double f2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double fk = f[k] + m * w->def.gravity[k];
+    f2 += fk * fk;
+  }
+  const double g = tau / (m + tau * w->damping[size_t(i)]);
+  return f2 * g * g;
+}
+
+double sleep_margin_of(const sb_world* w) {
+  return w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
+}
+
+}  // namespace
+
+int32_t sleep_resting_nodes(sb_world* w) {
+  const double thr2 = w->def.sleep_speed * w->def.sleep_speed;
+  const NearTools near_tool(w, sleep_margin_of(w));
+  const double *x = w->pos(), *v = w->vel();
+  int32_t count = 0;
+  w->sleep_suspended = false;  // (engaged from now on, for at least the hold)
+  w->sleep_mode_steps = 0;
+  // From the end: a node falling asleep swaps the last (judged already) into its slot.
+  for (int32_t j = w->awake_count - 1; j >= 0; --j) {
+    const int32_t i = w->awake[size_t(j)];
+    const double* vi = v + 3 * i;
+    double f[3];
+    node_spring_force(w->topo, x, i, f);
+    if (vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2] < thr2 &&
+        speed_gain2_of(w, i, f, w->def.sleep_time) < thr2 && !near_tool(x + 3 * i)) {
+      node_fall_asleep(w, i);
+      ++count;
+    }
+  }
+  return count;
+}
+
 void sleep_stage(sb_world* w) {
   const double thr = w->def.sleep_speed;
   if (!(thr > 0)) return;
   const double* x = w->pos();
   const double tau = w->def.sleep_time;
   const int32_t quiet_steps = int32_t(std::min(2e9, std::ceil(tau / w->def.dt)));
-  const double margin = w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
-  // A node is near a tool when it is within the tool's bounds plus the margin plus the tool's
-  // last motion: it stays awake (sleepers a tool comes near are woken before the step that
-  // brings it, sleep_wake_near_tools).
-  double reach2[kMaxToolsNear];
-  const int32_t tools_near = std::min<int32_t>(kMaxToolsNear, int32_t(w->tools.size()));
-  for (int32_t j = 0; j < tools_near; ++j) {
-    const Tool& t = w->tools[size_t(j)];
-    double m2 = 0;
-    for (int k = 0; k < 3; ++k) m2 += t.last_motion[k] * t.last_motion[k];
-    const double reach = shape_bounding_radius(t.shape) + margin + std::sqrt(m2);
-    reach2[j] = t.alive ? reach * reach : -1;
-  }
-  auto near_tool = [&](const double* p) {
-    for (int32_t j = 0; j < int32_t(w->tools.size()); ++j) {
-      const Tool& t = w->tools[size_t(j)];
-      if (!t.alive) continue;
-      double d2 = 0;
-      for (int k = 0; k < 3; ++k) {
-        const double d = p[k] - t.pose.position[k];
-        d2 += d * d;
-      }
-      double r2 = j < tools_near ? reach2[j] : 0;
-      if (j >= tools_near) {
-        double m2 = 0;
-        for (int k = 0; k < 3; ++k) m2 += t.last_motion[k] * t.last_motion[k];
-        const double reach = shape_bounding_radius(t.shape) + margin + std::sqrt(m2);
-        r2 = reach * reach;
-      }
-      if (d2 <= r2) return true;
-    }
-    return false;
-  };
-  // The speed the node's force would give it from rest within the quiet period tau,
-  // tau f / (m + tau c) (the damped response over tau, near f / c when damping dominates). It
-  // and the quiet period are times, not steps, so sleeping means the same at any dt.
-  auto gain2_of = [&](int32_t i, const double* f) {
-    const double m = w->mass[size_t(i)];
-    double f2 = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double fk = f[k] + m * w->def.gravity[k];
-      f2 += fk * fk;
-    }
-    const double g = tau / (m + tau * w->damping[size_t(i)]);
-    return f2 * g * g;
-  };
+  const NearTools near_tool(w, sleep_margin_of(w));
+  auto gain2_of = [&](int32_t i, const double* f) { return speed_gain2_of(w, i, f, tau); };
   auto speed_gain2 = [&](int32_t i) { return gain2_of(i, &w->f[size_t(3 * i)]); };
   const double thr2 = thr * thr;
   const double* v = w->vel();

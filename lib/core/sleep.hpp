@@ -24,6 +24,11 @@ constexpr double kSleepEngageShare = 0.5;
 constexpr int64_t kSleepMaxHold = 64;
 constexpr int32_t kMaxToolsNear = 16;  // tools whose reach is computed once a stage
 
+// Puts every awake, free node at rest to sleep now (sb_world_sleep_resting): slower than
+// sleep_speed, a spring force and gravity that could not speed it past it within sleep_time,
+// away from every tool. Returns how many fell asleep. O(awake nodes x degree).
+int32_t sleep_resting_nodes(sb_world* w);
+
 // Wakes every node (their quiet counts restart).
 void sleep_wake_all(sb_world* w);
 

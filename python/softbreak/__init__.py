@@ -410,6 +410,14 @@ class World:
         )
         return count.value
 
+    def sleep_resting(self) -> int:
+        """Puts every free node at rest to sleep now (sb_world_sleep_resting): a body built at
+        rest costs nothing until touched, from its first step on. Sleeping must be on
+        (sleep_speed > 0); returns how many nodes fell asleep."""
+        count = ctypes.c_int32()
+        _check(_lib.sb_world_sleep_resting(self._w, ctypes.byref(count)))
+        return count.value
+
     # --- stepping -------------------------------------------------------------------------
     def step(self, steps: int = 1) -> None:
         """Advances the world by steps steps of dt (sb_world_step). Raises UnstableError when a

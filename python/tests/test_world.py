@@ -418,3 +418,16 @@ def test_material_springs_from_python():
     with pytest.raises(softbreak.Error) as e:
         softbreak.World(youngs_modulus=-1.0)
     assert "youngs_modulus" in e.value.message
+
+
+# --- sleeping: a body built at rest asleep from the start -------------------------------------
+def test_sleep_resting():
+    w = box_world(sleep_speed=1e-4, fracture=False)
+    w.anchor_region((-1, -1, -1e-3), (1, 1, 1e-3))
+    assert w.sleep_resting() == 726 - 121  # every free node: no tool, no gravity
+    w.step()
+    assert w.stats.active_springs == 0
+    off = box_world()
+    with pytest.raises(softbreak.Error) as e:
+        off.sleep_resting()
+    assert "sleep_speed" in e.value.message

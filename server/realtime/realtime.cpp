@@ -73,7 +73,7 @@ struct TopologySnap {
   int32_t version = -1, nodes = 0, tets = 0;
   std::vector<float> pos;    // 3 x node capacity
   std::vector<int32_t> tet;  // 4 x tets
-  SurfaceCopy surface;       // the library's surface and fragments of these tets
+  SurfaceCopy surface;       // the surface and fragments of these tets (the viewer computes it)
   FractureSpan span;         // splits since the previous snapshot taken by the I/O side
   int64_t splits_total = 0;
 };
@@ -178,7 +178,8 @@ struct Server::Impl {
   std::atomic<sb_world*> fresh_world{nullptr};  // RESET: built by the I/O thread
   sb_counts initial_counts{};  // of the world the server started with (RESET checks)
   std::vector<int32_t> initial_tets;
-  Ring<sb_world*, 8> retired;  // old worlds for the I/O thread to destroy
+  SurfaceOrigin surface_origin;  // its outer faces (a RESET rebuilds the same body)
+  Ring<sb_world*, 8> retired;    // old worlds for the I/O thread to destroy
   Ring<ForceBatch, 256> forces;
   Latest<PositionsSnap> positions;
   Latest<TopologySnap> topology;
@@ -380,10 +381,8 @@ struct Server::Impl {
     t.nodes = p.nodes;
     t.tets = core.tet_count();
     std::copy(p.pos.begin(), p.pos.begin() + 3 * p.nodes, t.pos.begin());
+    // (the surface of these tets is the viewer thread's work: view_step)
     core.copy_tets(t.tet.data());
-    // The library's allocation-free query, on the loop thread: about 0.15 ms on the paper block,
-    // at display rate and only after a split. A failure (none is expected) sends no triangles.
-    t.surface.read(core.world());
     const FractureSpan s = core.take_fracture();
     t.span = carry;
     if (s.splits > 0) {
@@ -453,7 +452,12 @@ struct Server::Impl {
   // Viewer side: the newest topology (with its fracture event) and positions, encoded.
   void view_step(int64_t now_ns, std::vector<Encoded>& out) {
     if (topology.take()) {
-      encode_topology(topology.front(), true, out);
+      // The surface of the new tets, from the copy: off the loop thread, whose 1 kHz tick the
+      // library's surface queries would overrun on a large body. A failure (none is expected)
+      // sends no triangles.
+      TopologySnap& t = topology.front();
+      t.surface.compute(t.tet.data(), t.tets, surface_origin);
+      encode_topology(t, true, out);
       have_topology = true;
       last_topology_ns = now_ns;
     } else if (have_topology && now_ns - last_topology_ns > kTopologyRepeatNs) {
@@ -974,8 +978,13 @@ bool Server::init(const Scene& scene, const Config& cfg, const std::string& url,
   m.topology.for_each([&](TopologySnap& t) {
     t.pos.assign(3 * cap, 0.f);
     t.tet.assign(4 * tets, 0);
-    t.surface.reserve(int32_t(tets));
+    t.surface.reserve(int32_t(tets), int32_t(cap));
   });
+  sb_status origin_status = SB_OK;
+  if (!m.surface_origin.take(m.core.world(), &origin_status)) {
+    error = std::string("reading the body's surface: ") + sb_last_error();
+    return false;
+  }
   m.pos_rows.resize(cap);
   m.tet_rows.resize(tets);
   m.tri_rows.reserve(4 * tets);

@@ -77,6 +77,10 @@ void try_fifo(int prio) {
   pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
 }
 
+// Where the scripted device starts: 9 mm below the scene's first tool's first path point (the
+// paper scene: 1 mm above its block's top for the 2 cm sphere), set from the scene in main.
+double g_device_start[3] = {0.05, 0.05, 0.071};
+
 // The scripted device: down 3.1 cm at 5 cm/s from just above the block, 0.5 s held, up, 0.5 s.
 void device(double t, double p[3]) {
   const double speed = 0.05, depth = 0.031, hold = 0.5;
@@ -86,7 +90,7 @@ void device(double t, double p[3]) {
                   : u < down + hold     ? depth
                   : u < 2 * down + hold ? depth - (u - down - hold) * speed
                                         : 0;
-  p[0] = 0.05, p[1] = 0.05, p[2] = 0.071 - travel;
+  p[0] = g_device_start[0], p[1] = g_device_start[1], p[2] = g_device_start[2] - travel;
 }
 
 // Round trips, recorded from the thread that receives forces (preallocated: no allocation).
@@ -375,6 +379,18 @@ int main(int argc, char** argv) {
   if (!(a.seconds > 0 && a.seconds <= 3600 && a.rate >= 1 && a.rate <= 10000)) {
     std::fprintf(stderr, "bench_realtime: --seconds must be in (0, 3600] and --rate in 1..10000\n");
     return 2;
+  }
+  {
+    std::ifstream in(a.scene);
+    std::stringstream text;
+    text << in.rdbuf();
+    const nlohmann::json s = nlohmann::json::parse(text.str(), nullptr, false);
+    if (s.is_object() && s.contains("tools") && s["tools"].is_array() && !s["tools"].empty() &&
+        s["tools"][0].contains("path") && !s["tools"][0]["path"].empty()) {
+      const nlohmann::json& q = s["tools"][0]["path"][0]["position"];
+      for (int d = 0; d < 3; ++d) g_device_start[d] = q[size_t(d)].get<double>();
+      g_device_start[2] -= 0.009;
+    }
   }
   if (!a.trace.empty()) return write_trace(a) ? 0 : 1;
   if (a.priority) mlockall(MCL_CURRENT | MCL_FUTURE);

@@ -380,6 +380,52 @@ static void test_suspended_when_it_does_not_pay(void**) {
   sb_world_destroy(w);
 }
 
+// sb_world_sleep_resting: a block at rest falls asleep at once but for the nodes near a tool,
+// the next step computes only their springs and moves nothing else; without sleeping, or
+// without a body, the call is refused and changes nothing; under gravity nothing is at rest.
+static void test_sleep_resting(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.fracture = 0;
+  sb_world* off = sbt::paper_world(def);
+  int32_t count = -1;
+  assert_int_equal(sb_world_sleep_resting(off, &count), SB_ERR_STATE);
+  assert_non_null(std::strstr(sb_last_error(), "sleep_speed"));
+  assert_int_equal(count, -1);
+  assert_int_equal(off->sleeping, 0);
+  sb_world_destroy(off);
+  def.sleep_speed = 1e-4;
+  sb_world* empty;
+  SB_CHECK(sb_world_create(&def, &empty));
+  assert_int_equal(sb_world_sleep_resting(empty, &count), SB_ERR_STATE);
+  sb_world_destroy(empty);
+  sb_world* w = sbt::paper_world(def);
+  sb_tool_def tool = sb_default_tool_def();
+  tool.pose.position[0] = 0.0, tool.pose.position[1] = 0.0, tool.pose.position[2] = 0.07;
+  int32_t id;
+  SB_CHECK(sb_tool_create(w, &tool, &id));  // 2 cm above a corner: a few nodes within reach
+  SB_CHECK(sb_world_sleep_resting(w, &count));
+  std::printf("%d of %d free nodes asleep at once\n", count, 726 - 121);
+  assert_int_equal(count, w->sleeping);
+  assert_true(count > 500 && count < 726 - 121);
+  for (int32_t i = 0; i < 726; ++i)  // the awake ones are those near the tool
+    if (!w->anchored[size_t(i)] && !w->asleep[size_t(i)]) {
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) d2 += std::pow(w->pos()[3 * i + k] - tool.pose.position[k], 2);
+      assert_true(std::sqrt(d2) < 0.02 + 2 * 0.01 + 1e-9);  // radius + 2 median edges
+    }
+  std::vector<double> x0(w->pos(), w->pos() + 3 * 726);
+  SB_CHECK(sb_world_step(w, 1));
+  sb_stats s = stats_of(w);
+  assert_true(s.active_springs < 3625 / 4);
+  for (int32_t i = 0; i < 3 * 726; ++i) assert_true(w->pos()[i] == x0[size_t(i)]);
+  sb_world_destroy(w);
+  def.gravity[2] = -9.81;
+  sb_world* g = sbt::paper_world(def);
+  SB_CHECK(sb_world_sleep_resting(g, &count));
+  assert_int_equal(count, 0);
+  sb_world_destroy(g);
+}
+
 // A tool within sleep_margin: a sleeper within the tool's bounding radius plus the margin of
 // the path it sweeps is awake before the step that brings the tool (created there, or jumping
 // there from afar), and the first contact's force is the one without sleeping.
@@ -528,6 +574,7 @@ int main(void) {
       cmocka_unit_test(test_awake_lists_follow_the_flags),
       cmocka_unit_test(test_neighbour_push_wakes),
       cmocka_unit_test(test_suspended_when_it_does_not_pay),
+      cmocka_unit_test(test_sleep_resting),
       cmocka_unit_test(test_tool_within_margin_wakes),
       cmocka_unit_test(test_split_wakes),
       cmocka_unit_test(test_def_change_wakes_all),

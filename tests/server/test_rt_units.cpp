@@ -240,6 +240,63 @@ static void test_surface_copy(void**) {
   sb_world_destroy(w);
 }
 
+// compute() from a copy of the tets gives what the library's queries give (triangles in order,
+// crack flags, per-tet fragments), before and after the block is cut in two and opened at 200
+// random nodes; it allocates nothing, and tets past what it was sized for or node indices past
+// the body's capacity leave it empty with SB_ERR_CAPACITY.
+static void test_surface_from_tets(void**) {
+  sb_world* w = sbt::paper_world();
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  SurfaceOrigin origin;
+  sb_status st = SB_OK;
+  assert_true(origin.take(w, &st));
+  SurfaceCopy lib, own;
+  lib.reserve(c.tets, c.capacity_nodes);
+  own.reserve(c.tets, c.capacity_nodes);
+  const size_t room = own.triangles.capacity();
+  std::vector<int32_t> tets(size_t(4 * c.tets));
+  std::vector<double> x(size_t(3 * c.capacity_nodes));
+  SB_CHECK(sb_world_get_positions(w, x.data(), c.capacity_nodes));
+  sbt::Rng rng(7);
+  for (int round = 0; round < 3; ++round) {
+    if (round == 1) {  // cut in two along x = 0.05
+      const double n[3] = {1, 0, 0};
+      for (int32_t i = 0; i < c.nodes; ++i)
+        if (std::fabs(x[size_t(3 * i)] - 0.05) < 1e-9) sb_world_split_node(w, i, n, nullptr);
+    }
+    if (round == 2)  // and split at random nodes along random planes
+      for (int k = 0; k < 200; ++k) {
+        const double n[3] = {rng.range(-1, 1), rng.range(-1, 1), rng.range(-1, 1)};
+        sb_world_split_node(w, int32_t(rng.next() % uint64_t(c.nodes)), n, nullptr);
+      }
+    sb_counts now;
+    SB_CHECK(sb_world_get_counts(w, &now));
+    SB_CHECK(sb_world_get_tets(w, tets.data(), now.tets));
+    SB_CHECK(lib.read(w));
+    SB_CHECK(own.compute(tets.data(), now.tets, origin));
+    std::printf("round %d: %d triangles, %d fragments\n", round, own.triangle_count, own.fragments);
+    assert_int_equal(own.triangle_count, lib.triangle_count);
+    assert_int_equal(own.fragments, lib.fragments);
+    for (int32_t i = 0; i < 3 * lib.triangle_count; ++i)
+      assert_int_equal(own.triangles[size_t(i)], lib.triangles[size_t(i)]);
+    for (int32_t i = 0; i < lib.triangle_count; ++i)
+      assert_int_equal(own.crack[size_t(i)], lib.crack[size_t(i)]);
+    for (int32_t t = 0; t < now.tets; ++t)
+      assert_int_equal(own.tet_fragments[size_t(t)], lib.tet_fragments[size_t(t)]);
+    if (round == 0) assert_int_equal(own.fragments, 1);
+    if (round == 1) assert_int_equal(own.fragments, 2);
+    if (round == 2) assert_true(own.triangle_count > 2000);  // many crack faces
+  }
+  assert_int_equal(own.triangles.capacity(), room);
+  assert_int_equal(own.compute(tets.data(), c.tets + 1, origin), SB_ERR_CAPACITY);
+  assert_int_equal(own.triangle_count, 0);
+  tets[5] = c.capacity_nodes;
+  assert_int_equal(own.compute(tets.data(), c.tets, origin), SB_ERR_CAPACITY);
+  assert_int_equal(own.fragments, 0);
+  sb_world_destroy(w);
+}
+
 static void test_core_jump_and_watchdog(void**) {
   sbs::Scene scene;
   std::string error;
@@ -575,6 +632,7 @@ int main(void) {
       cmocka_unit_test(test_mailboxes_across_threads),
       cmocka_unit_test(test_histogram),
       cmocka_unit_test(test_surface_copy),
+      cmocka_unit_test(test_surface_from_tets),
       cmocka_unit_test(test_core_jump_and_watchdog),
       cmocka_unit_test(test_core_refused_step_holds_force),
       RT_TEST(test_core_force_falls_when_contact_is_lost),

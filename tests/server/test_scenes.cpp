@@ -266,8 +266,28 @@ static void test_material_scenes(void**) {
   }
 }
 
+// The 40x40x20 block (1 cm cells) with sleeping, asleep from the start where it rests
+// (sleep_at_start): the sphere's press breaks it and the mass is kept.
+static void test_big_scene(void**) {
+  const Run r = run_server("--offline --scene " SB_SOURCE_DIR "/server/scenes/big-sphere.json");
+  if (r.status != 0) fail_msg("big-sphere.json: exit %d: %s", r.status, r.err.c_str());
+  const nlohmann::json j = last_json_line(r.out);
+  std::printf("big-sphere.json: %d splits, %d fragments, %.1f us a step (median)\n",
+              j["splits"].get<int>(), j["fragments"].get<int>(),
+              j["us_per_step_median"].get<double>());
+  assert_int_equal(j["nodes_initial"].get<int>(), 41 * 41 * 21);
+  assert_int_equal(j["tets_initial"].get<int>(), 160000);
+  assert_true(j["splits"].get<int>() > 100);
+  assert_true(j["fragments"].get<int>() > 1);
+  assert_true(j["mass_final"].get<double>() == j["mass_initial"].get<double>());
+  assert_string_equal(j["status"].get<std::string>().c_str(), "ok");
+}
+
 static void test_bad_scenes(void**) {
   const std::string body = "\"body\": {\"type\": \"box\", \"cells\": [2, 2, 2]}";
+  expect_refused("{" + body + ", \"sleep_at_start\": true}", "scene.sleep_at_start");
+  expect_refused("{" + body + ", \"sleep_at_start\": 1, \"world\": {\"sleep_speed\": 0.001}}",
+                 "scene.sleep_at_start");
   expect_refused("{" + body + ", \"world\": {\"dt\": -1}}", "dt");
   expect_refused("{" + body + ", \"world\": {\"dt\": \"fast\"}}", "world.dt");
   expect_refused("{" + body + ", \"world\": {\"integrator\": \"rk4\"}}", "world.integrator");
@@ -418,7 +438,7 @@ int main(void) {
       cmocka_unit_test(test_server_section),   cmocka_unit_test(test_name_escaped),
       cmocka_unit_test(test_sleep_fields),     cmocka_unit_test(test_world_fields),
       cmocka_unit_test(test_integrator_names), cmocka_unit_test(test_vtk_frames),
-      cmocka_unit_test(test_material_scenes),
+      cmocka_unit_test(test_material_scenes),  cmocka_unit_test(test_big_scene),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
