@@ -26,9 +26,42 @@ namespace {
 struct StepScratch {
   SplitCandidate* candidates = nullptr;  // (spring_capacity) when fracture is on
   int32_t candidate_count = 0;
-  double* start_x = nullptr;  // (3 x nodes) when substeps > 1
+  double* start_x = nullptr;  // (3 x saved nodes) when substeps > 1
   double* start_v = nullptr;
+  // The nodes saved: every node, or with the pass over the awake set only the awake ones (the
+  // only ones a step moves: sleepers and anchors hold the same position in both buffers).
+  const int32_t* saved = nullptr;  // node indices, nullptr: nodes 0..saved_count-1
+  int32_t saved_count = 0;
 };
+
+// The start of a substepped step, for a rollback: positions and velocities of the saved nodes.
+void save_start(const sb_world* w, const StepScratch& s) {
+  const double *x = w->pos(), *v = w->vel();
+  if (!s.saved) {
+    std::memcpy(s.start_x, x, sizeof(double) * 3 * size_t(s.saved_count));
+    std::memcpy(s.start_v, v, sizeof(double) * 3 * size_t(s.saved_count));
+    return;
+  }
+  for (int32_t j = 0; j < s.saved_count; ++j)
+    for (int d = 0; d < 3; ++d) {
+      s.start_x[3 * j + d] = x[3 * s.saved[j] + d];
+      s.start_v[3 * j + d] = v[3 * s.saved[j] + d];
+    }
+}
+
+void restore_start(sb_world* w, const StepScratch& s) {
+  double *x = w->pos(), *v = w->vel();
+  if (!s.saved) {
+    std::memcpy(x, s.start_x, sizeof(double) * 3 * size_t(s.saved_count));
+    std::memcpy(v, s.start_v, sizeof(double) * 3 * size_t(s.saved_count));
+    return;
+  }
+  for (int32_t j = 0; j < s.saved_count; ++j)
+    for (int d = 0; d < 3; ++d) {
+      x[3 * s.saved[j] + d] = s.start_x[3 * j + d];
+      v[3 * s.saved[j] + d] = s.start_v[3 * j + d];
+    }
+}
 
 // Stage 1: internal forces at x: springs (eq. 5, collecting over-stretched ones for eq. 7) and
 // the inversion guard (eq. 6). Its per-spring forces and per-tet volumes are scratch for the
@@ -102,16 +135,21 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
   return true;
 }
 
-// Stage 6: plastic flow (off unless def.yield_strain > 0), once a step over every spring. After
+// Stage 6: plastic flow (off unless def.yield_strain > 0), once a step over the springs. After
 // the checks, so a step rolled back never moved a rest length; after fracture, which judged the
 // springs by the rest lengths the force pass saw.
 void stage_plastic(sb_world* w) {
   Topology& topo = w->topo;
   const PlasticParams p{w->def.yield_strain, std::min(1.0, w->def.plastic_creep_rate * w->def.dt),
                         w->def.plastic_max_strain};
-  const int32_t changed =
-      plastic_flow(topo.spring_count, topo.spring_nodes.data(), topo.spring_rest0.data(),
-                   topo.spring_rest.data(), w->pos(), p);
+  // With the pass over the awake set, over its listed springs (a spring between two sleepers
+  // keeps its length, and its rest length waits with them), unless a split this step renumbered
+  // the springs.
+  const bool listed =
+      w->awake_pass && w->active_count >= 0 && w->gathered_topology == w->topology_version;
+  const int32_t changed = plastic_flow(
+      listed ? w->active_count : topo.spring_count, listed ? w->active_ids.data() : nullptr,
+      topo.spring_nodes.data(), topo.spring_rest0.data(), topo.spring_rest.data(), w->pos(), p);
   if (changed > 0) w->listed_values_stale = true;  // the awake pass's copy of rest lengths
 }
 
@@ -150,17 +188,19 @@ sb_status world_step(sb_world* w) {
     w->active_count = -1;
   }
   const int32_t pass_springs = w->active_count >= 0 ? w->active_count : w->topo.spring_count;
-  const size_t n3 = size_t(3 * w->topo.node_count);
   const ScratchScope scope(w->scratch);  // the step gives back all it took, however it ends
   StepScratch step;
   if (w->def.fracture)
     step.candidates = w->scratch.take<SplitCandidate>(size_t(w->topo.spring_capacity));
   if (S > 1) {
-    step.start_x = w->scratch.take<double>(n3);
-    step.start_v = w->scratch.take<double>(n3);
+    // (fragment contact may move any node)
+    const bool awake_only = w->awake_pass && !w->def.fragment_contact;
+    step.saved = awake_only ? w->awake.data() : nullptr;
+    step.saved_count = awake_only ? w->awake_count : w->topo.node_count;
+    step.start_x = w->scratch.take<double>(3 * size_t(step.saved_count));
+    step.start_v = w->scratch.take<double>(3 * size_t(step.saved_count));
     if (!step.start_x || !step.start_v) return scratch_too_small(w, "substep");
-    std::memcpy(step.start_x, w->pos(), sizeof(double) * n3);
-    std::memcpy(step.start_v, w->vel(), sizeof(double) * n3);
+    save_start(w, step);
   }
   if (w->def.fracture && !step.candidates) return scratch_too_small(w, "fracture");
   // Contact rewrites the tools' wrenches during the step; a rollback puts them back.
@@ -190,10 +230,7 @@ sb_status world_step(sb_world* w) {
     // Undoes this step: every readable value as before it (what to render instead is the
     // caller's choice).
     auto roll_back = [&] {
-      if (S > 1) {
-        std::memcpy(w->pos(), step.start_x, sizeof(double) * n3);
-        std::memcpy(w->vel(), step.start_v, sizeof(double) * n3);
-      }
+      if (S > 1) restore_start(w, step);
       for (Tool& t : w->tools) {
         std::memcpy(t.force, t.saved_force, sizeof t.force);
         std::memcpy(t.torque, t.saved_torque, sizeof t.torque);

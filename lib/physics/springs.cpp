@@ -177,10 +177,11 @@ double spring_forces(SpringView springs, const double* x, double* f, double stre
   return max_len2;
 }
 
-int32_t plastic_flow(int32_t count, const int32_t* ends, const double* rest0, double* rest,
-                     const double* x, const PlasticParams& p) {
+int32_t plastic_flow(int32_t count, const int32_t* ids, const int32_t* ends, const double* rest0,
+                     double* rest, const double* x, const PlasticParams& p) {
   int32_t changed = 0;
-  for (int32_t s = 0; s < count; ++s) {
+  for (int32_t j = 0; j < count; ++j) {
+    const int32_t s = ids ? ids[j] : j;
     const int32_t a = ends[2 * s], b = ends[2 * s + 1];
     const double dx = x[3 * a] - x[3 * b], dy = x[3 * a + 1] - x[3 * b + 1],
                  dz = x[3 * a + 2] - x[3 * b + 2];

@@ -49,8 +49,8 @@ struct PlasticParams {
   double fraction;    // of the way from l0 to l in one step
   double max_strain;  // |l0 / L0 - 1| at most
 };
-int32_t plastic_flow(int32_t count, const int32_t* ends, const double* rest0, double* rest,
-                     const double* x, const PlasticParams& p);
+int32_t plastic_flow(int32_t count, const int32_t* ids, const int32_t* ends, const double* rest0,
+                     double* rest, const double* x, const PlasticParams& p);
 
 // Net spring force on node n alone, walking its spring list (O(degree)).
 void node_spring_force(const Topology& topo, const double* x, int32_t n, double out[3]);

@@ -389,11 +389,13 @@ static void assert_same_readout(const readout* a, const readout* b, int32_t tool
  * events of the call and the unstable warning count report the refusal. Three ways to diverge:
  * a tool swept through the body, symplectic Euler far past its limit with substeps (rolled back
  * from the step-start copy), and the exponential step far past its limit, each with a sphere
- * pressing (a force to keep) and a blade. */
+ * pressing (a force to keep) and a blade; and the substepped one again with sleeping on (the
+ * step over the awake set copies the awake nodes alone for its rollback). */
 static void test_unstable_step_changes_nothing(void** state) {
   (void)state;
-  for (int scenario = 0; scenario < 3; ++scenario) {
+  for (int scenario = 0; scenario < 4; ++scenario) {
     sb_world_def def = sb_default_world_def();
+    if (scenario == 3) def.sleep_speed = 1e-3;
     sb_world* w = NULL;
     assert_int_equal(sb_world_create(&def, &w), SB_OK);
     sb_box_def box = sb_default_box_def();
@@ -424,10 +426,16 @@ static void test_unstable_step_changes_nothing(void** state) {
       far.position[2] = -1.3;
       assert_int_equal(sb_tool_set_pose(w, ids[0], &far), SB_OK);
     } else {
-      def.integrator = scenario == 1 ? SB_INTEGRATOR_SYMPLECTIC_EULER : SB_INTEGRATOR_EXPONENTIAL;
-      def.dt = scenario == 1 ? 0.05 : 1.0;
-      def.substeps = scenario == 1 ? 2 : 1;
+      const int substepped = scenario == 1 || scenario == 3;
+      def.integrator = substepped ? SB_INTEGRATOR_SYMPLECTIC_EULER : SB_INTEGRATOR_EXPONENTIAL;
+      def.dt = substepped ? 0.05 : 1.0;
+      def.substeps = substepped ? 2 : 1;
       assert_int_equal(sb_world_set_def(w, &def), SB_OK);
+      if (scenario == 3) { /* the resting part asleep again (set_def woke every node) */
+        int32_t asleep = 0;
+        assert_int_equal(sb_world_sleep_resting(w, &asleep), SB_OK);
+        assert_true(asleep > 300);
+      }
     }
     sb_status st = SB_OK;
     readout before, after;
