@@ -160,7 +160,7 @@ int32_t contact_project_nodes(const SweptTool& tool, double touch2, const int32_
 int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& topo,
                           const uint8_t* anchored, double* x1, double* v1, int32_t* tet_mark,
                           int32_t mark, int32_t* held, double* normals, int32_t count,
-                          int32_t capacity) {
+                          int32_t capacity, const int32_t* node_list, int32_t node_list_count) {
   // Tets that overlap the swept hull are pushed out along libccd's penetration direction.
   ccd_t ccd;
   CCD_INIT(&ccd);
@@ -172,7 +172,9 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
   ccd.mpr_tolerance = 1e-12;
   const double* cb = tool.cb;
   const int32_t first = count;  // pushed nodes are listed once among those added here
-  for (int32_t i = 0; i < topo.node_count; ++i) {
+  const int32_t nodes = node_list ? node_list_count : topo.node_count;
+  for (int32_t j = 0; j < nodes; ++j) {
+    const int32_t i = node_list ? node_list[j] : j;
     const double* xi = x1 + 3 * i;
     const double dx = xi[0] - cb[0], dy = xi[1] - cb[1], dz = xi[2] - cb[2];
     if (dx * dx + dy * dy + dz * dz > reach * reach) continue;

@@ -54,10 +54,14 @@ int32_t contact_project_nodes(const SweptTool& tool, double touch2, const int32_
 // out along the penetration direction; its free nodes lose their velocity into the tool. Tets
 // are visited once: tet_mark[t] == mark marks a visited one. Pushed nodes not yet listed since
 // index count are appended to held (while fewer than capacity). Returns the new count.
+// The tets are found through their corners within reach: of every node, or of the
+// node_list_count nodes of node_list when it is not null (the awake ones: a sleeper within reach
+// was woken before the step, and a fixed node is never moved).
 int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& topo,
                           const uint8_t* anchored, double* x1, double* v1, int32_t* tet_mark,
                           int32_t mark, int32_t* held, double* normals, int32_t count,
-                          int32_t capacity);
+                          int32_t capacity, const int32_t* node_list = nullptr,
+                          int32_t node_list_count = 0);
 
 // Reaction sum: each held node presses on the tool with the normal part of its spring force
 // (springs of stiffness k) and weight m g, when that part points into the tool. Adds those

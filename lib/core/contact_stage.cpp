@@ -63,9 +63,10 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
         scratch.mark = 0;
       }
       const int32_t mark = ++scratch.mark;
-      count = contact_push_tets(st, st.reach + 2 * w->median_edge, topo, w->fixed.data(), x1, v1,
-                                scratch.tet_mark.data(), mark, held, normals, count,
-                                topo.node_capacity);
+      count =
+          contact_push_tets(st, st.reach + 2 * w->median_edge, topo, w->fixed.data(), x1, v1,
+                            scratch.tet_mark.data(), mark, held, normals, count, topo.node_capacity,
+                            w->awake_pass ? w->awake.data() : nullptr, w->awake_count);
     }
     contact_reaction(topo, w->mass.data(), w->def.gravity, x1, v1, held, normals, count, st.cb,
                      tool.force, tool.torque, check);

@@ -86,6 +86,60 @@ static void test_tool_wakes_and_force_matches(void**) {
   assert_true(std::fabs(force[1] - force[0]) < 0.05 * force[0]);
 }
 
+// The same with a thin blade (contact by tet push-out, which walks the awake nodes' tets with
+// the pass over the awake set): the held force is near the one without sleeping, and no free
+// node is left inside the blade.
+static void test_blade_force_matches(void**) {
+  double force[2];
+  for (int run = 0; run < 2; ++run) {
+    // a 20 x 20 x 10 block, so that the blade's neighbourhood is a small part of it
+    sb_world_def def = sb_default_world_def();
+    def.sleep_speed = run ? 1e-4 : 0;
+    def.fracture = 0;
+    sb_world* w;
+    SB_CHECK(sb_world_create(&def, &w));
+    sb_box_def box = sb_default_box_def();
+    box.cells[0] = box.cells[1] = 20, box.cells[2] = 10;
+    SB_CHECK(sb_world_add_box(w, &box));
+    const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
+    SB_CHECK(sb_world_anchor_region(w, lo, hi, nullptr));
+    SB_CHECK(sb_world_step(w, 20));
+    sb_tool_def t = sb_default_tool_def();
+    t.shape = SB_TOOL_BOX;
+    t.half_extents[0] = 0.001, t.half_extents[1] = 0.015, t.half_extents[2] = 0.01;
+    t.pose.position[0] = 0.095, t.pose.position[1] = 0.1, t.pose.position[2] = 0.115;
+    int32_t id;
+    SB_CHECK(sb_tool_create(w, &t, &id));
+    int32_t awake_passes = 0;
+    for (int k = 1; k <= 200; ++k) {
+      sb_pose p = t.pose;
+      p.position[2] = 0.115 - 0.02 * std::min(1.0, k / 100.0);  // 5 mm deep, then held
+      SB_CHECK(sb_tool_set_pose(w, id, &p));
+      SB_CHECK(sb_world_step(w, 1));
+      awake_passes += w->awake_pass;
+    }
+    if (run)
+      std::printf("%d of 200 steps over the awake set, %d asleep\n", awake_passes, w->sleeping);
+    if (run) assert_true(awake_passes > 150);
+    for (int32_t i = 0; i < w->topo.node_count; ++i) {
+      if (w->fixed[size_t(i)]) continue;
+      const double* x = w->pos() + 3 * i;
+      const bool inside = std::fabs(x[0] - 0.095) < 0.001 - 1e-6 &&
+                          std::fabs(x[1] - 0.1) < 0.015 - 1e-6 && std::fabs(x[2] - 0.095) < 0.01;
+      assert_false(inside);
+    }
+    double f[3];
+    SB_CHECK(sb_tool_get_wrench(w, id, f, nullptr, nullptr));
+    force[run] = f[2];
+    sb_world_destroy(w);
+  }
+  std::printf("held blade force: awake %.5f N, with sleeping %.5f N\n", force[0], force[1]);
+  assert_true(force[0] > 0.05);
+  // 4.8 % measured (0.6 % for the sphere): the blade's 2 cm long edge presses a wider region,
+  // whose far sleepers are held (the same with the push-out over every node)
+  assert_true(std::fabs(force[1] - force[0]) < 0.08 * force[0]);
+}
+
 static void test_state_change_wakes_all(void**) {
   sb_world* w = resting_block(1e-4);
   SB_CHECK(sb_world_step(w, 15));
@@ -569,6 +623,7 @@ int main(void) {
       cmocka_unit_test(test_sleep_off_by_default),
       cmocka_unit_test(test_resting_block_sleeps),
       cmocka_unit_test(test_tool_wakes_and_force_matches),
+      cmocka_unit_test(test_blade_force_matches),
       cmocka_unit_test(test_state_change_wakes_all),
       cmocka_unit_test(test_sleep_independent_of_dt),
       cmocka_unit_test(test_awake_lists_follow_the_flags),
