@@ -409,8 +409,10 @@ void sleep_stage(sb_world* w) {
   };
   // Suspended (see the end of this function): nothing per node until the hold is nearly over,
   // then quiet counts over the last sleep_time; sleeping engages again when enough nodes could
-  // sleep, else the hold doubles.
-  const int64_t hold = w->sleep_hold > 0 ? w->sleep_hold : 2 * int64_t(quiet_steps);
+  // sleep, else the hold doubles. Engaged, it is judged after twice sleep_time.
+  const int64_t base_hold = 2 * int64_t(quiet_steps);
+  const int64_t max_hold = kSleepMaxHold * base_hold;
+  const int64_t hold = w->sleep_hold > 0 ? w->sleep_hold : base_hold;
   ++w->sleep_mode_steps;
   if (w->sleep_suspended) {
     const int64_t count_from = hold - quiet_steps;
@@ -427,7 +429,7 @@ void sleep_stage(sb_world* w) {
     if (double(ready) >= kSleepEngageShare * double(w->awake_count)) {
       w->sleep_suspended = false;  // the ready nodes fall asleep at the next stage
     } else {
-      w->sleep_hold = std::min(2 * hold, kSleepMaxHold * 2 * int64_t(quiet_steps));
+      w->sleep_hold = std::min(2 * hold, max_hold);
     }
     w->sleep_mode_steps = 0;
     return;
@@ -482,19 +484,20 @@ void sleep_stage(sb_world* w) {
     if (++w->quiet[size_t(i)] < quiet_steps) continue;
     node_fall_asleep(w, i);
   }
-  // Sleeping that does not pay: the force pass ran over every spring, or over lists that hold
-  // more than kSleepSuspendSpringShare of them (the lists and the judging then cost more than
-  // the sleepers save). Every sleeper wakes and sleeping is suspended for the hold; a hold
-  // that ends in a suspension again within four holds doubles (up to kSleepMaxHold), one that
-  // lasts longer starts again from twice sleep_time.
-  const bool pays = w->awake_pass && double(w->active_count) <=
-                                         kSleepSuspendSpringShare * double(w->topo.spring_count);
-  if (w->sleep_mode_steps >= hold && !pays) {
+  // Sleeping that does not pay: the force pass ran over every spring because most nodes are
+  // awake (kAwakePassShare), or over lists that hold more than kSleepSuspendSpringShare of them
+  // (the lists and the judging then cost more than the sleepers save). Every sleeper wakes (at
+  // rest: no energy added) and sleeping is suspended for the hold: doubled (up to kSleepMaxHold)
+  // when sleeping was engaged for less than four base holds since the last suspension, back to
+  // twice sleep_time when it lasted longer.
+  const bool pays =
+      w->awake_pass
+          ? double(w->active_count) <= kSleepSuspendSpringShare * double(w->topo.spring_count)
+          : double(w->awake_count) < kAwakePassShare * double(w->topo.node_count);
+  if (w->sleep_mode_steps >= base_hold && !pays) {
     for (int32_t i = 0; i < w->topo.node_count && w->sleeping > 0; ++i)
       if (w->asleep[size_t(i)]) node_wake(w, i);
-    w->sleep_hold = w->sleep_mode_steps < 4 * hold
-                        ? std::min(2 * hold, kSleepMaxHold * 2 * int64_t(quiet_steps))
-                        : 0;
+    w->sleep_hold = w->sleep_mode_steps < 4 * base_hold ? std::min(2 * hold, max_hold) : 0;
     w->sleep_suspended = true;
     w->sleep_mode_steps = 0;
   }

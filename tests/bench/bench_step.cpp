@@ -162,12 +162,16 @@ void bench_splits(FILE* csv) {
 
 // The cost a split adds with sleeping on and off: a body at rest (asleep, with sleeping on), a
 // scripted split of an interior node followed by a step, against a step without a split just
-// before it (the marginal cost of the split and of what it wakes or rebuilds). Medians of the
-// pairwise differences.
+// before it. Reported: the split call alone, and the whole marginal cost (split and step less
+// the step without: what the split wakes or gathers again included). Medians. With sleeping off
+// on the 40x40x20 box the marginal cost is a difference of two 2 ms steps, within their noise:
+// the split call alone is the number to compare there.
 void bench_split_sleeping(FILE* csv) {
-  std::printf("\n%-12s %10s %14s %14s %10s\n", "box", "sleeping", "step us", "split+step us",
-              "split us");
-  std::fprintf(csv, "\nbox,sleep_speed,step_us_median,split_and_step_us_median,split_us_median\n");
+  std::printf("\n%-12s %10s %14s %14s %12s %12s\n", "box", "sleeping", "step us", "split+step us",
+              "split call", "marginal us");
+  std::fprintf(csv,
+               "\nbox,sleep_speed,step_us_median,split_and_step_us_median,split_call_us_median,"
+               "split_us_median\n");
   for (int n : {10, 40}) {
     for (double sleep : {0.0, 1e-3}) {
       sb_world_def def = sb_default_world_def();
@@ -186,7 +190,7 @@ void bench_split_sleeping(FILE* csv) {
         seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
         return seed;
       };
-      std::vector<double> plain, split, diff;
+      std::vector<double> plain, split, diff, call;
       for (int k = 0; k < 300; ++k) {
         auto a = Clock::now();
         check(sb_world_step(w, 1));
@@ -198,19 +202,21 @@ void bench_split_sleeping(FILE* csv) {
                                   double(next() % 1000) - 500};
         a = Clock::now();
         const sb_status st = sb_world_split_node(w, node, normal, nullptr);
+        const auto b = Clock::now();
         check(sb_world_step(w, 1));
         const double t1 = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
         if (st != SB_OK) continue;
         plain.push_back(t0), split.push_back(t1), diff.push_back(t1 - t0);
+        call.push_back(std::chrono::duration<double, std::micro>(b - a).count());
         // Let it settle between splits (and fall asleep again with sleeping on).
         check(sb_world_step(w, 15));
       }
-      const double p = median(plain), s = median(split), d = median(diff);
+      const double p = median(plain), s = median(split), d = median(diff), k = median(call);
       std::printf(
-          "%-12s %10g %14.2f %14.2f %10.2f\n",
+          "%-12s %10g %14.2f %14.2f %12.2f %12.2f\n",
           (std::to_string(n) + "x" + std::to_string(n) + "x" + std::to_string(n / 2)).c_str(),
-          sleep, p, s, d);
-      std::fprintf(csv, "%dx%dx%d,%g,%.3f,%.3f,%.3f\n", n, n, n / 2, sleep, p, s, d);
+          sleep, p, s, k, d);
+      std::fprintf(csv, "%dx%dx%d,%g,%.3f,%.3f,%.3f,%.3f\n", n, n, n / 2, sleep, p, s, k, d);
       sb_world_destroy(w);
     }
   }
