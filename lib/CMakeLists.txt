@@ -20,7 +20,9 @@ set(SOFTBREAK_SOURCES
   fracture/split.cpp
   fracture/fracture.cpp
   query/query.cpp
+  query/contact_stiffness.cpp
   capi/capi.cpp
+  capi/capi_haptic.cpp
 )
 # Mesh file loaders (TetGen, Gmsh).
 list(APPEND SOFTBREAK_SOURCES mesh/tetgen.cpp mesh/gmsh.cpp)

@@ -315,6 +315,17 @@ SB_API sb_status sb_tool_get_pose(const sb_world* world, int32_t tool, sb_pose* 
 SB_API sb_status sb_tool_get_wrench(const sb_world* world, int32_t tool, double out_force[3],
                                     double out_torque[3], int32_t* out_contacts);
 
+/* Stiffness of the tool's contact now (3 x 3, row-major, N/m in scene units, symmetric positive
+ * semidefinite): how the force of sb_tool_get_wrench changes, to first order, when the tool
+ * moves by dx with the nodes it holds following it along their contact normals and every other
+ * node still, dF = -K dx. The sum over springs with a held end of k g g^T, g = (N_a - N_b) e, with
+ * N = n n^T for a node that touches the tool and presses into it (0 otherwise) and e the spring's
+ * direction: the springs' stiffness seen through the contact normals (a local linear model of
+ * the contact for rendering between steps; Cavusoglu & Tendick 2000). Zero without contact.
+ * (never allocates) */
+SB_API sb_status sb_tool_get_contact_stiffness(const sb_world* world, int32_t tool,
+                                               double out_stiffness[9]);
+
 /* ============================================================================================
  * Fracture
  * ========================================================================================== */

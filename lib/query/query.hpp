@@ -28,4 +28,7 @@ void world_stats(const sb_world* w, sb_stats* out);
 // FNV-1a over everything that evolves: see sb_world_state_hash in softbreak.h.
 uint64_t world_state_hash(const sb_world* w);
 
+// The contact stiffness of tool (sb_tool_get_contact_stiffness) into K (3 x 3, row-major).
+void tool_contact_stiffness(const sb_world* w, const Tool& tool, double K[9]);
+
 }  // namespace sb

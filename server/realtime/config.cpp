@@ -42,12 +42,16 @@ const NumberKey kNumbers[] = {
     {"coupling_stiffness", &Config::coupling_stiffness, 0, 1e7},
     {"coupling_damping", &Config::coupling_damping, 0, 1e5},
     {"coupling_mass", &Config::coupling_mass, 1e-6, 100},
+    {"body_divisor", &Config::body_divisor, 1, 64},
+    {"max_model_stiffness", &Config::max_model_stiffness, 0, 1e9},
 };
 const BoolKey kBools[] = {
     {"realtime_priority", &Config::realtime_priority},
     {"lock_memory", &Config::lock_memory},
     {"phase_lock", &Config::phase_lock},
     {"passivity_control", &Config::passivity_control},
+    {"multirate", &Config::multirate},
+    {"multirate_hold", &Config::multirate_hold},
 };
 
 // Device classes by their data sheets' peak force and the stiffness they render stably: the
@@ -149,6 +153,14 @@ bool validate_config(const Config& cfg, std::string& error) {
   }
   if (cfg.priority < 2 || cfg.priority > 99) {  // the I/O thread runs one below the loop
     error = "server.priority = " + std::to_string(cfg.priority) + " must be in 2..99";
+    return false;
+  }
+  if (cfg.body_divisor != std::floor(cfg.body_divisor)) {
+    error = "server.body_divisor = " + show(cfg.body_divisor) + " must be a whole number of ticks";
+    return false;
+  }
+  if (cfg.multirate && cfg.device_clock) {
+    error = "server.multirate: the device clock steps on each pose; it cannot run multirate";
     return false;
   }
   if (cfg.reconnect_max < cfg.reconnect_min) {

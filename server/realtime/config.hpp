@@ -12,6 +12,14 @@ struct Config {
                                   // device's servo loop sets the rate); the clock steps only when
                                   // no pose came for device_timeout, so the watchdog still trips
   double device_timeout = 0.002;  // s: device clock, the longest wait for a pose before a step
+  bool multirate = false;         // --clock multirate: the body steps on a thread of its own every
+                           // body_divisor ticks (by that many periods) while each tick renders
+                           // from the last body step's local contact model (core.hpp)
+  double body_divisor = 4;             // ticks a body step (an integer, 1..64)
+  bool multirate_hold = false;         // render the last body force held (no stiffness): comparison
+  double max_model_stiffness = 20000;  // N/m: the local model's stiffness is scaled to at most
+                                       // this (its trace), so the tick never renders a stiffer
+                                       // spring than this
   // --- safety (all in scene units: metres, newtons, seconds by default) ---
   double max_tool_speed = 2.0;         // a pose farther from the last accepted one than this
                                        // speed allows over the time between them is refused

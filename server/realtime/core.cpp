@@ -107,6 +107,61 @@ bool PassivityPort::apply(double f[3], const double v[3], double dt, bool contro
   return acted;
 }
 
+void ContactModel::force_at(const double x[3], double f[3]) const {
+  const double d[3] = {x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]};
+  for (int i = 0; i < 3; ++i)
+    f[i] = f0[i] - (K[3 * i] * d[0] + K[3 * i + 1] * d[1] + K[3 * i + 2] * d[2]);
+  if (dot(f, f0) <= 0) f[0] = f[1] = f[2] = 0;  // one-sided: a contact pushes, never pulls
+}
+
+double ModelBlend::weight() const {
+  // 1 / N at the landing tick, 1 after N ticks: the landing moves the output by 1 / N of the
+  // difference between the models.
+  return std::min(1.0, double(since_ + 1) / double(blend_ticks_));
+}
+
+void ModelBlend::land(const ContactModel& m, const double x[3]) {
+  ++landings_;
+  if (m.contacts == 0) {  // contact lost: zero at once, as at full rate
+    from_ = to_ = m;
+    since_ = blend_ticks_;
+    return;
+  }
+  // The blend in progress, frozen at x, becomes the model the new one blends from: its force
+  // there, and the blended stiffness and torque (a blend of two linear models is linear).
+  const double s = since_ >= blend_ticks_ ? 1.0 : double(since_) / double(blend_ticks_);
+  ContactModel now;
+  double fa[3], fb[3];
+  from_.force_at(x, fa);
+  to_.force_at(x, fb);
+  for (int i = 0; i < 3; ++i) {
+    now.f0[i] = (1 - s) * fa[i] + s * fb[i];
+    now.torque[i] = (1 - s) * from_.torque[i] + s * to_.torque[i];
+    now.x0[i] = x[i];
+  }
+  for (int i = 0; i < 9; ++i) now.K[i] = (1 - s) * from_.K[i] + s * to_.K[i];
+  now.contacts = to_.contacts > 0 || from_.contacts > 0 ? std::max(to_.contacts, 1) : 0;
+  from_ = now;
+  to_ = m;
+  if (hold_only_) {
+    for (double& k : to_.K) k = 0;
+    for (double& k : from_.K) k = 0;
+  }
+  since_ = 0;
+}
+
+void ModelBlend::render(const double x[3], double f[3], double torque[3]) {
+  const double s = weight();
+  double fa[3], fb[3];
+  from_.force_at(x, fa);
+  to_.force_at(x, fb);
+  for (int i = 0; i < 3; ++i) {
+    f[i] = (1 - s) * fa[i] + s * fb[i];
+    torque[i] = (1 - s) * from_.torque[i] + s * to_.torque[i];
+  }
+  if (since_ < blend_ticks_) ++since_;
+}
+
 Core::~Core() {
   sb_world_destroy(world_);
 }
@@ -123,7 +178,9 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
   }
   // One tick advances the world by the tick period, so simulated time keeps up with the wall.
   Scene s = scene;
-  s.world.dt = 1.0 / cfg.rate_hz;
+  divisor_ = cfg.multirate ? int64_t(cfg.body_divisor) : 0;
+  // Multirate: a body step covers body_divisor ticks.
+  s.world.dt = double(std::max<int64_t>(divisor_, 1)) / cfg.rate_hz;
   std::vector<int32_t> ids;
   if (!build_world(s, &world_, ids, error)) return false;
   period_ns_ = int64_t(std::llround(1e9 / cfg.rate_hz));
@@ -145,7 +202,9 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
     t.gate.configure(max_speed_, period_ns_, watchdog_ns_);
     t.force.configure(cfg.max_force, cfg.max_force_rate / cfg.rate_hz);
     t.torque.configure(cfg.max_torque, cfg.max_torque_rate / cfg.rate_hz);
+    t.blend.configure(divisor_, cfg.multirate_hold);
   }
+  max_model_k_ = cfg.max_model_stiffness;
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
@@ -172,7 +231,11 @@ int Core::offer_pose(const Pose& p, int64_t now_ns, bool gated) {
   sb_pose pose;
   std::memcpy(pose.position, p.position, sizeof pose.position);
   std::memcpy(pose.orientation, p.orientation, sizeof pose.orientation);
-  if (!coupled() || place) {
+  if (multirate() && (!coupled() || place)) {
+    // The body step moves the world's tool (this may be another thread than the world's).
+    t.world_pose = pose;
+    if (place) ++t.place_seq;
+  } else if (!coupled() || place) {
     // Coupled, a placed pose puts the simulated tool there at rest too; otherwise the tick
     // moves it through the coupling.
     const sb_status st =
@@ -210,7 +273,7 @@ void Core::begin_stop() {
 // and damper b from the device, and the body pushes it with the force of the last step. The
 // spring-damper is integrated implicitly (backward Euler), so the coupling alone is stable for
 // any k and b; the body's force enters explicitly.
-void Core::couple(Tool& t) {
+void Core::couple(Tool& t, bool move_world_tool) {
   const double dt = double(period_ns_) * 1e-9;
   const double k = coupling_k_, b = coupling_b_, m = coupling_m_;
   double* x = t.world_pose.position;
@@ -222,7 +285,7 @@ void Core::couple(Tool& t) {
     x[i] += dt * t.tool_v[i];
   }
   std::memcpy(t.world_pose.orientation, t.pose.orientation, sizeof t.world_pose.orientation);
-  sb_tool_set_pose(world_, t.id, &t.world_pose);
+  if (move_world_tool) sb_tool_set_pose(world_, t.id, &t.world_pose);
 }
 
 void Core::ramp(Tool& t, int8_t state) {
@@ -257,13 +320,13 @@ sb_world* Core::swap_world(sb_world* fresh) {
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
-  counters_.splits_total = 0;
+  counters_.splits_total = body_splits_ = 0;
   span_ = FractureSpan();
   ++topology_version_;
   return old;
 }
 
-bool Core::tick(int64_t now_ns) {
+void Core::device_velocities() {
   const double dt = double(period_ns_) * 1e-9;
   for (Tool& t : tools_) {  // the device's velocity over the last tick (passivity, coupling)
     for (int i = 0; i < 3; ++i) {
@@ -272,11 +335,28 @@ bool Core::tick(int64_t now_ns) {
     }
     t.have_prev = t.ever_accepted;
   }
+}
+
+bool Core::tick(int64_t now_ns) {
+  if (multirate()) {
+    // Deterministic multirate: the body step started at a body tick lands at the next one,
+    // a body period later, as a body thread that takes the whole period would hand it over.
+    if (!paused_ && !stopping_ && ticks_ % divisor_ == 0) {
+      if (inflight_valid_) land(inflight_);
+      BodyInput in;
+      body_input(in);
+      body_step(in, inflight_);
+      inflight_valid_ = true;
+    }
+    render_tick(now_ns);
+    return inflight_.stable;
+  }
+  device_velocities();
   bool stable = true;
   if (!paused_ && !stopping_) {
     if (coupled())
       for (Tool& t : tools_)
-        if (t.ever_accepted && now_ns - t.accepted_ns <= watchdog_ns_) couple(t);
+        if (t.ever_accepted && now_ns - t.accepted_ns <= watchdog_ns_) couple(t, true);
     const int32_t before = nodes_;
     if (sb_world_step(world_, 1) != SB_OK) {
       ++counters_.unstable;  // the library rolled the step back; the world is as it was
@@ -288,29 +368,120 @@ bool Core::tick(int64_t now_ns) {
         for (int i = 0; i < 3; ++i) t.tool_v[i] = 0;
       }
     }
-    sb_step_events ev;
-    sb_world_get_events(world_, &ev);
-    if (ev.splits > 0) {
-      sb_counts c;
-      sb_world_get_counts(world_, &c);
-      nodes_ = c.nodes;
-      if (span_.splits == 0) {
-        span_.tick_first = ticks_;
-        span_.first_new_node = before;
-      }
-      span_.splits += ev.splits;
-      span_.tick_last = ticks_;
-      counters_.splits_total += ev.splits;
-      ++topology_version_;
+    note_splits(before, ticks_);
+  }
+  outputs(now_ns, stable);
+  return stable;
+}
+
+void Core::note_splits(int32_t before, int64_t tick) {
+  sb_step_events ev;
+  sb_world_get_events(world_, &ev);
+  if (ev.splits <= 0) return;
+  sb_counts c;
+  sb_world_get_counts(world_, &c);
+  nodes_ = c.nodes;
+  if (span_.splits == 0) {
+    span_.tick_first = tick;
+    span_.first_new_node = before;
+  }
+  span_.splits += ev.splits;
+  span_.tick_last = tick;
+  body_splits_ += ev.splits;
+  if (!multirate()) counters_.splits_total = body_splits_;  // else land() hands it over
+  ++topology_version_;
+}
+
+void Core::body_input(BodyInput& in) const {
+  in.tools = tool_count();
+  in.tick = ticks_;
+  for (int i = 0; i < in.tools; ++i) {
+    in.pose[i] = tools_[size_t(i)].world_pose;
+    in.place_seq[i] = tools_[size_t(i)].place_seq;
+  }
+}
+
+void Core::body_step(const BodyInput& in, BodyResult& out) {
+  for (int i = 0; i < in.tools; ++i) {
+    Tool& t = tools_[size_t(i)];
+    if (in.place_seq[i] != t.body_place_seq) {
+      sb_tool_place(world_, t.id, &in.pose[i]);
+      t.body_place_seq = in.place_seq[i];
+    } else {
+      sb_tool_set_pose(world_, t.id, &in.pose[i]);
     }
   }
+  const int32_t before = nodes_;
+  out.stable = sb_world_step(world_, 1) == SB_OK;
+  if (!out.stable) {
+    ++body_unstable_;
+    for (int i = 0; i < in.tools; ++i) sb_tool_place(world_, tools_[size_t(i)].id, &in.pose[i]);
+  }
+  note_splits(before, in.tick);
+  for (int i = 0; i < in.tools; ++i) {
+    ContactModel& m = out.model[i];
+    const int32_t id = tools_[size_t(i)].id;
+    sb_tool_get_wrench(world_, id, m.f0, m.torque, &m.contacts);
+    std::memcpy(m.x0, in.pose[i].position, sizeof m.x0);
+    if (m.contacts == 0 || sb_tool_get_contact_stiffness(world_, id, m.K) != SB_OK)
+      for (double& k : m.K) k = 0;
+    // The tick renders at most max_model_k_: the trace bounds K's largest eigenvalue (K >= 0).
+    const double trace = m.K[0] + m.K[4] + m.K[8];
+    if (trace > max_model_k_)
+      for (double& k : m.K) k *= max_model_k_ / trace;
+  }
+  out.splits_total = body_splits_;
+  out.unstable = body_unstable_;
+  out.nodes = nodes_;
+  out.topology_version = topology_version_;
+}
+
+void Core::land(const BodyResult& r) {
+  counters_.splits_total = r.splits_total;
+  counters_.unstable = r.unstable;
+  if (!r.stable) return;  // a refused step made no new model: the old one goes on
+  for (int i = 0; i < tool_count(); ++i) {
+    Tool& t = tools_[size_t(i)];
+    t.blend.land(r.model[i], t.world_pose.position);
+  }
+}
+
+void Core::render_tick(int64_t now_ns) {
+  device_velocities();
+  if (!paused_ && !stopping_ && coupled())
+    for (Tool& t : tools_)
+      if (t.ever_accepted && now_ns - t.accepted_ns <= watchdog_ns_) couple(t, false);
+  outputs(now_ns, true);
+}
+
+sb_world* Core::swap_world_body(sb_world* fresh, const BodyInput& in) {
+  sb_world* old = world_;
+  world_ = fresh;
+  for (int i = 0; i < in.tools; ++i) sb_tool_place(world_, tools_[size_t(i)].id, &in.pose[i]);
+  sb_counts c;
+  sb_world_get_counts(world_, &c);
+  nodes_ = c.nodes;
+  body_splits_ = 0;
+  span_ = FractureSpan();
+  ++topology_version_;
+  return old;
+}
+
+void Core::outputs(int64_t now_ns, bool stable) {
+  const double dt = double(period_ns_) * 1e-9;
   for (Tool& t : tools_) {
     ToolOut& o = t.out;
     const bool starved = !t.ever_accepted || now_ns - t.accepted_ns > watchdog_ns_;
     if (starved && o.state == kStateRunning) ++counters_.watchdog_trips;
     o.clamped = o.limited = false;
     double f[3] = {0, 0, 0}, tq[3] = {0, 0, 0};
-    sb_tool_get_wrench(world_, t.id, f, tq, &o.contacts);
+    if (multirate()) {
+      // The local model at the (simulated) tool's position now.
+      t.blend.render(t.world_pose.position, f, tq);
+      o.contacts = t.blend.newest().contacts;
+    } else {
+      sb_tool_get_wrench(world_, t.id, f, tq, &o.contacts);
+    }
     if (stable) std::memcpy(t.body_force, f, sizeof t.body_force);
     bool control = false;
     if (starved) {
@@ -345,7 +516,6 @@ bool Core::tick(int64_t now_ns) {
     }
   }
   ++ticks_;
-  return stable;
 }
 
 void Core::stop_outputs() {

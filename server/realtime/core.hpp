@@ -114,6 +114,47 @@ class PassivityPort {
   double energy_ = 0;
 };
 
+// The contact of one tool as a body step left it, for rendering at the tick rate between
+// body steps (multirate): the force f0 and torque the step computed with the tool at x0, and
+// the contact's stiffness K (sb_tool_get_contact_stiffness), so that near x0 the force is
+// f0 - K (x - x0) (Cavusoglu & Tendick 2000's local linear model).
+struct ContactModel {
+  double f0[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+  double x0[3] = {0, 0, 0};
+  double K[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  int32_t contacts = 0;
+  // The force at x: f0 - K (x - x0), or 0 where that would pull the tool (f . f0 <= 0: the
+  // model's own loss of contact, the contact being one-sided).
+  void force_at(const double x[3], double f[3]) const;
+};
+
+// Rendering from the newest body step's model at every tick. A new model does not replace the
+// old one at once: over the body period (blend_ticks) the output moves from the old model's
+// force to the new one's, both evaluated at the tool's current position, so a body step landing
+// makes no jump (Courtecuisse et al. 2015 interpolate their constraint forces between
+// simulation steps the same way). A model without contacts lands at once: contact lost is zero
+// force that tick, as at full rate. With hold_only the model's stiffness is ignored (zero-order
+// hold, blended the same way), for comparison.
+class ModelBlend {
+ public:
+  void configure(int64_t blend_ticks, bool hold_only) {
+    blend_ticks_ = blend_ticks < 1 ? 1 : blend_ticks;
+    hold_only_ = hold_only;
+  }
+  // A new body step's model, landing with the tool at x.
+  void land(const ContactModel& m, const double x[3]);
+  // The force and torque to render with the tool at x; advances the blend by one tick.
+  void render(const double x[3], double f[3], double torque[3]);
+  const ContactModel& newest() const { return to_; }
+  int64_t landings() const { return landings_; }
+
+ private:
+  double weight() const;
+  ContactModel from_, to_;
+  int64_t blend_ticks_ = 1, since_ = 0, landings_ = 0;
+  bool hold_only_ = false;
+};
+
 struct ToolOut {
   int32_t pose_source = -1;
   int64_t pose_seq = -1;  // the pose this force answers
@@ -191,6 +232,36 @@ class Core {
   void copy_tets(int32_t* out4) const;
   void tool_pose(int tool, float position[3], float orientation[4]) const;
 
+  // --- multirate (Config::multirate): the body steps every body_divisor() ticks, by that many
+  // periods, and each tick renders from the contact model of the newest body step ---
+  // What the body step needs of the tick side: where each tool is, and whether to place it.
+  struct BodyInput {
+    int32_t tools = 0;
+    int64_t tick = 0;  // the tick it was taken at (fracture spans)
+    sb_pose pose[kMaxTools];
+    int64_t place_seq[kMaxTools] = {};  // a tool whose count moved is placed, not swept
+  };
+  // What a body step hands back: each tool's contact model and the body's counts.
+  struct BodyResult {
+    bool stable = true;  // false: the library refused the step; the models are not new
+    ContactModel model[kMaxTools];
+    int64_t splits_total = 0, unstable = 0;
+    int32_t nodes = 0, topology_version = 0;
+  };
+  bool multirate() const { return divisor_ > 0; }
+  int64_t body_divisor() const { return divisor_; }
+  // Tick side.
+  void body_input(BodyInput& in) const;
+  void land(const BodyResult& r);
+  // One tick that renders from the models and does not step (the real-time loop's tick, with
+  // a body thread stepping): poses, watchdog, safety, ramps as tick().
+  void render_tick(int64_t now_ns);
+  // Body side: steps the world by the body period with the tools at in's poses.
+  void body_step(const BodyInput& in, BodyResult& out);
+  const ModelBlend& blend(int tool) const { return tools_[size_t(tool)].blend; }
+  // RESET on the body side: the tools are placed at in's poses.
+  sb_world* swap_world_body(sb_world* fresh, const BodyInput& in);
+
   struct Counters {
     int64_t applied = 0;         // poses that reached the world
     int64_t too_fast = 0;        // refused by the jump test
@@ -223,8 +294,15 @@ class Core {
     // ramp down (pause, stop): ticks into it (-1: none) and the outputs it started from
     int64_t ramp_tick = -1;
     double ramp_force[3] = {0, 0, 0}, ramp_torque[3] = {0, 0, 0};
+    // multirate: the models the tick renders from; placements for the body step
+    ModelBlend blend;
+    int64_t place_seq = 0;       // tick side: bumped by each placement
+    int64_t body_place_seq = 0;  // body side: the last placement it made
   };
-  void couple(Tool& t);
+  void couple(Tool& t, bool move_world_tool);
+  void device_velocities();
+  void outputs(int64_t now_ns, bool stable);
+  void note_splits(int32_t nodes_before, int64_t tick);
   void ramp(Tool& t, int8_t state);
   sb_world* world_ = nullptr;
   std::vector<Tool> tools_;
@@ -238,6 +316,11 @@ class Core {
   int64_t ramp_ticks_ = 0;
   bool paused_ = false, stopping_ = false;
   int64_t ticks_ = 0;
+  int64_t divisor_ = 0;  // multirate: ticks a body step; 0: a step every tick
+  BodyResult inflight_;  // tick(): the body step that lands at the next body tick
+  bool inflight_valid_ = false;
+  double max_model_k_ = 0;
+  int64_t body_splits_ = 0, body_unstable_ = 0;  // body side's counts (handed over by land())
   int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0;
   int32_t topology_version_ = 0;
   FractureSpan span_;

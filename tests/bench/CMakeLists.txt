@@ -46,3 +46,12 @@ if(SOFTBREAK_BENCH_PEERS)
   add_executable(bench_peers bench_peers.cpp)
   target_link_libraries(bench_peers PRIVATE softbreak_static PkgConfig::BULLET m)
 endif()
+
+# The multirate scheme's force error against full-rate stepping (virtual time, no threads):
+#   bench_multirate --csv results/bench_multirate.csv --trace results/multirate_trace.csv
+if(SOFTBREAK_BUILD_SERVER)
+  add_executable(bench_multirate bench_multirate.cpp)
+  target_link_libraries(bench_multirate PRIVATE softbreak_realtime softbreak_warnings)
+  target_include_directories(bench_multirate PRIVATE ${PROJECT_SOURCE_DIR}/server)
+  target_compile_definitions(bench_multirate PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -66,3 +66,9 @@ if(SOFTBREAK_BUILD_RENDER)
   set_tests_properties(test_rt_dump PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE
     ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_BINARY_DIR}/lsan_rt_dump.supp")
 endif()
+
+# Multirate rendering on virtual time: the contact stiffness query, the blend of body-step
+# models, the schedule against full-rate stepping (no threads, so not serial).
+sb_add_test(test_multirate test_multirate.cpp)
+target_link_libraries(test_multirate PRIVATE softbreak_realtime)
+target_include_directories(test_multirate PRIVATE ${PROJECT_SOURCE_DIR}/server)
