@@ -16,7 +16,10 @@ void usage(FILE* to) {
                "  --rate HZ         real-time loop rate (default 1000)\n"
                "  --clock MODE      fixed (default): steps on the loop's own deadlines; device:\n"
                "                    a pose's arrival starts the step at once (the device's servo\n"
-               "                    loop sets the rate), the clock steps only when poses stop\n"
+               "                    loop sets the rate), the clock steps only when poses stop;\n"
+               "                    multirate: the body steps on a thread of its own every N\n"
+               "                    ticks and each tick renders a local model of the contact\n"
+               "  --body-divisor N  multirate: ticks per body step, 1..64 (default 4)\n"
                "  --deterministic   real-time mode without a clock: each received pose advances\n"
                "                    exactly one step (replaying a log gives identical forces)\n"
                "  --dump DIR        write numbered PNG frames of the body into DIR\n"
@@ -49,12 +52,17 @@ int parse_options(int argc, char** argv, Options& o, bool* exit_now) {
       o.deterministic = true;
     } else if (!std::strcmp(a, "--clock") && has_value) {
       const char* c = argv[++i];
+      o.device_clock = o.multirate = false;
       if (!std::strcmp(c, "device"))
         o.device_clock = true;
-      else if (!std::strcmp(c, "fixed"))
-        o.device_clock = false;
-      else
-        return bad("--clock must be fixed or device, got", c);
+      else if (!std::strcmp(c, "multirate"))
+        o.multirate = true;
+      else if (std::strcmp(c, "fixed"))
+        return bad("--clock must be fixed, device or multirate, got", c);
+    } else if (!std::strcmp(a, "--body-divisor") && has_value) {
+      if (!parse_number(argv[++i], &v) || !(v >= 1 && v <= 64) || v != double(int(v)))
+        return bad("--body-divisor must be a whole number in 1..64, got", argv[i]);
+      o.body_divisor = int(v);
     } else if (!std::strcmp(a, "--scene") && has_value) {
       o.scene_path = argv[++i];
     } else if (!std::strcmp(a, "--lcm-url") && has_value) {

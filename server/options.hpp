@@ -12,6 +12,9 @@ struct Options {
   double rate_hz = 1000;       // loop rate
   bool deterministic = false;  // one step per received pose instead of a fixed rate (replay)
   bool device_clock = false;   // --clock device: a pose's arrival starts the step
+  bool multirate = false;      // --clock multirate: the body steps on its own thread every
+                               // body_divisor ticks; the tick renders from its contact model
+  int body_divisor = 0;        // --body-divisor N (0: the scene's, else 4)
   // Render dumps (both modes).
   std::string dump_dir;         // empty: no dumps
   int dump_every = 10;          // steps (offline) or ticks between frames

@@ -207,7 +207,7 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
   max_model_k_ = cfg.max_model_stiffness;
   sb_counts c;
   sb_world_get_counts(world_, &c);
-  nodes_ = c.nodes;
+  nodes_ = landed_nodes_ = c.nodes;
   capacity_nodes_ = c.capacity_nodes;
   tets_ = c.tets;
   scratch_.assign(size_t(3 * capacity_nodes_), 0.0);
@@ -439,6 +439,7 @@ void Core::body_step(const BodyInput& in, BodyResult& out) {
 void Core::land(const BodyResult& r) {
   counters_.splits_total = r.splits_total;
   counters_.unstable = r.unstable;
+  landed_nodes_ = r.nodes;
   if (!r.stable) return;  // a refused step made no new model: the old one goes on
   for (int i = 0; i < tool_count(); ++i) {
     Tool& t = tools_[size_t(i)];

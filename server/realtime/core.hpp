@@ -218,7 +218,8 @@ class Core {
   bool watchdog(int tool) const { return tools_[size_t(tool)].out.state == kStateWatchdog; }
   int64_t ticks() const { return ticks_; }
   int32_t topology_version() const { return topology_version_; }
-  int32_t node_count() const { return nodes_; }
+  // Multirate: as of the last body step landed (the tick side's view; nodes_ is the body's).
+  int32_t node_count() const { return multirate() ? landed_nodes_ : nodes_; }
   int32_t node_capacity() const { return capacity_nodes_; }
   int32_t tet_count() const { return tets_; }
   const sb_world* world() const { return world_; }
@@ -320,6 +321,7 @@ class Core {
   BodyResult inflight_;  // tick(): the body step that lands at the next body tick
   bool inflight_valid_ = false;
   double max_model_k_ = 0;
+  int32_t landed_nodes_ = 0;
   int64_t body_splits_ = 0, body_unstable_ = 0;  // body side's counts (handed over by land())
   int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0;
   int32_t topology_version_ = 0;

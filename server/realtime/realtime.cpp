@@ -172,6 +172,15 @@ struct Server::Impl {
   int64_t phase_shift_ns = 0;               // total phase moved by the phase lock (telemetry)
   int64_t pose_steps = 0, clock_steps = 0;  // device clock: steps a pose started, the clock
 
+  // --- multirate: the body thread steps the world; the tick loop renders from its models ---
+  Latest<Core::BodyInput> body_in;    // tick loop -> body thread: the tools' poses
+  Latest<Core::BodyResult> body_out;  // body thread -> tick loop: each body step's models
+  std::atomic<bool> body_paused{false};
+  std::thread body_thread;
+  Histogram body_work;                      // body thread: the work of a body step
+  int64_t body_steps = 0, body_missed = 0;  // body thread (read after join)
+  int64_t body_landed = 0;                  // tick loop: body steps it took
+
   // --- hand-over between the threads ---
   Latest<Pose> pose_box[kMaxTools];
   Ring<int8_t, 64> commands;                    // PAUSE / RESUME
@@ -362,15 +371,25 @@ struct Server::Impl {
       forces_dropped.fetch_add(1, std::memory_order_relaxed);
   }
 
-  void produce_display() {
-    const int64_t tick = core.ticks() - 1;
+  // The world's positions (and topology when it changed) for the viewer, from the thread that
+  // steps the world: the tick loop, or in multirate the body thread (tick and poses: the body
+  // step's input).
+  void produce_display(const Core::BodyInput* body = nullptr) {
+    const int64_t tick = body ? body->tick : core.ticks() - 1;
     PositionsSnap& p = positions.back();
     p.tick = tick;
     p.utime = wall_us();
     p.version = core.topology_version();
     p.nodes = core.copy_positions(p.pos.data());
     p.tools = core.tool_count();
-    for (int i = 0; i < p.tools; ++i) core.tool_pose(i, p.tool_pos[i], p.tool_q[i]);
+    for (int i = 0; i < p.tools; ++i) {
+      if (!body) {
+        core.tool_pose(i, p.tool_pos[i], p.tool_q[i]);
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) p.tool_pos[i][k] = float(body->pose[i].position[k]);
+      for (int k = 0; k < 4; ++k) p.tool_q[i][k] = float(body->pose[i].orientation[k]);
+    }
     positions.publish();
     if (core.topology_version() == published_version) return;
     TopologySnap& t = topology.back();
@@ -733,9 +752,14 @@ struct Server::Impl {
       if (ramp_left > 0) --ramp_left;
       const int64_t now = cfg.device_clock ? wake : release;
       // Inputs: commands, a world rebuilt by RESET, the newest pose of each tool.
-      for (int8_t c; commands.pop(c);) core.set_paused(c == SOFTBREAK_COMMAND_T_PAUSE);
-      if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world(w));
-      if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+      for (int8_t c; commands.pop(c);) {
+        core.set_paused(c == SOFTBREAK_COMMAND_T_PAUSE);
+        body_paused.store(core.paused(), std::memory_order_relaxed);
+      }
+      if (!cfg.multirate) {  // in multirate the body thread owns the world and swaps it
+        if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world(w));
+        if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+      }
       int64_t latest_arrival = INT64_MIN;
       for (int i = 0; i < core.tool_count(); ++i) {
         if (!pose_box[i].take()) continue;
@@ -747,7 +771,19 @@ struct Server::Impl {
         if (cfg.device_clock) jitter.add(wake - p.recv_ns);
       }
       const int64_t t_in = mono_ns();
-      core.tick(now);
+      if (cfg.multirate) {
+        // The newest body step's models (older unread ones are superseded), the tick rendered
+        // from them, and the poses handed to the body thread's next step.
+        if (body_out.take()) {
+          core.land(body_out.front());
+          ++body_landed;
+        }
+        core.render_tick(now);
+        core.body_input(body_in.back());
+        body_in.publish();
+      } else {
+        core.tick(now);
+      }
       const int64_t t_step = mono_ns();
       produce_forces();
       if (cfg.device_clock)
@@ -755,14 +791,13 @@ struct Server::Impl {
       else
         wake_io();  // the forces go out now, while this thread copies for the viewer
       const int64_t tick = core.ticks() - 1;
-      if (tick % display_every == 0) {
+      if (tick % display_every == 0 && !cfg.multirate) {
         produce_display();
-        const uint64_t one = 1;
-        ssize_t r = write(view_fd, &one, sizeof one);  // non-blocking eventfd
-        (void)r;
+        wake_viewer();
       }
       if (tick % status_every == 0) produce_status(wake);
-      if (dumper && tick % dumper->every() == 0) offer_dump(tick / dumper->every());
+      if (dumper && !cfg.multirate && tick % dumper->every() == 0)
+        offer_dump(tick / dumper->every());
       if (tick % status_every == 0) {  // the status snapshot too
         if (cfg.device_clock)
           drain_outputs(mono_ns());
@@ -808,6 +843,62 @@ struct Server::Impl {
     }
     loop_done = true;
     wake_io();
+  }
+
+  void wake_viewer() {
+    const uint64_t one = 1;
+    ssize_t r = write(view_fd, &one, sizeof one);  // non-blocking eventfd
+    (void)r;
+  }
+
+  // Multirate's body thread: steps the world every body_divisor periods on absolute deadlines,
+  // each step by that many periods with the poses the tick loop handed over last, and hands
+  // back each tool's contact model; it also serves the viewer, the dumps and RESET, which need
+  // the world. Below the I/O thread's priority: the tick loop and the forces' way out come
+  // first.
+  void body_loop() {
+    std::string why;
+    if (cfg.realtime_priority) try_fifo(cfg.priority - 2, why);  // the loop says if it cannot
+    prefault_stack();
+    const int64_t divisor = core.body_divisor();
+    const int64_t body_period = period_ns * divisor;
+    const int64_t display_body = std::max<int64_t>(1, display_every / divisor);
+    Core::BodyInput in;  // tools == 0 until the tick loop's first hand-over
+    int64_t release = mono_ns() + body_period;
+    while (!stop.load(std::memory_order_relaxed)) {
+      const timespec ts = to_timespec(release);
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      const int64_t wake = mono_ns();
+      if (body_in.take()) in = body_in.front();
+      if (in.tools > 0) {
+        if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world_body(w, in));
+        if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+        if (!body_paused.load(std::memory_order_relaxed)) {
+          core.body_step(in, body_out.back());
+          body_out.publish();
+          ++body_steps;
+        }
+        if (body_steps % display_body == 0) {
+          produce_display(&in);
+          wake_viewer();
+        }
+        if (dumper && in.tick / dumper->every() != (in.tick - divisor) / dumper->every())
+          offer_dump(in.tick / dumper->every());
+      }
+      const int64_t end = mono_ns();
+      body_work.add(end - wake);
+      release += body_period;
+      if (end > release) {  // the step took longer than a body period: skip, do not burst
+        const int64_t skip = (end - release) / body_period + 1;
+        release += skip * body_period;
+        body_missed += skip;
+      }
+    }
+    if (retire_later) {
+      sb_world_destroy(retire_later);
+      retire_later = nullptr;
+    }
   }
 
   // In the tick: copy the world into a snapshot the drawing thread is not using. Skipped (and
@@ -1044,6 +1135,7 @@ bool Server::start(std::string& error) {
     if (m.cfg.deterministic) {
       m.loop_thread = std::thread([&m] { m.deterministic_loop(); });
     } else {
+      if (m.cfg.multirate) m.body_thread = std::thread([&m] { m.body_loop(); });
       m.loop_thread = std::thread([&m] { m.tick_loop(); });
       if (!m.cfg.device_clock) m.io_thread = std::thread([&m] { m.io_loop(); });
       m.view_thread = std::thread([&m] { m.view_loop(); });
@@ -1083,6 +1175,7 @@ bool Server::finished() const {
 void Server::join() {
   Impl& m = *impl_;
   if (m.loop_thread.joinable()) m.loop_thread.join();
+  if (m.body_thread.joinable()) m.body_thread.join();  // multirate: it ends when stop is set
   if (m.io_thread.joinable()) m.io_thread.join();
   if (m.view_thread.joinable()) m.view_thread.join();
   if (m.dump_thread.joinable()) {
@@ -1123,10 +1216,10 @@ std::string Server::summary_json() const {
       "\"missed_fraction\":%.6f,\"pose_steps\":%lld,\"clock_steps\":%lld,"
       "\"passivity_energy\":%.9g,\"passivity_corrections\":%lld,",
       m.scene.name.c_str(), m.cfg.deterministic ? "deterministic" : "realtime",
-      m.cfg.device_clock ? "device" : "fixed", m.url.c_str(), m.cfg.rate_hz, seconds,
-      (long long)ticks, (long long)m.missed, ticks > 0 ? double(m.missed) / double(ticks) : 0.0,
-      (long long)m.pose_steps, (long long)m.clock_steps, m.core.passivity_energy(0),
-      (long long)c.passivity_corrections);
+      m.cfg.device_clock ? "device" : (m.cfg.multirate ? "multirate" : "fixed"), m.url.c_str(),
+      m.cfg.rate_hz, seconds, (long long)ticks, (long long)m.missed,
+      ticks > 0 ? double(m.missed) / double(ticks) : 0.0, (long long)m.pose_steps,
+      (long long)m.clock_steps, m.core.passivity_energy(0), (long long)c.passivity_corrections);
   char tail[1536];
   std::snprintf(
       tail, sizeof tail,
@@ -1136,6 +1229,7 @@ std::string Server::summary_json() const {
       "d,"
       "\"unstable_steps\":%lld,\"watchdog_trips\":%lld,\"reconnects\":%lld,\"reconnect_gap_ms\":%."
       "3f,"
+      "\"body_divisor\":%lld,\"body_steps\":%lld,\"body_missed\":%lld,\"body_landed\":%lld,"
       "\"phase_shift_us\":%.1f,\"realtime_priority\":%s,\"memory_locked\":%s,"
       "\"dump_frames\":%lld,\"dump_skipped\":%lld}",
       (long long)m.poses_received.load(), (long long)c.applied, (long long)m.superseded.load(),
@@ -1143,13 +1237,15 @@ std::string Server::summary_json() const {
       (long long)m.dropped_offline, (long long)m.forces_dropped.load(),
       (long long)m.view_dropped.load(), (long long)c.splits_total, fragments, m.core.node_count(),
       (long long)c.unstable, (long long)c.watchdog_trips, (long long)m.link->reconnects(),
-      double(m.link->reconnect_gap_ns()) * 1e-6, double(m.phase_shift_ns) * 1e-3,
-      m.rt_priority.load() ? "true" : "false", m.memory_locked.load() ? "true" : "false",
-      (long long)m.dumps_written.load(), (long long)m.dumps_skipped.load());
+      double(m.link->reconnect_gap_ns()) * 1e-6, (long long)m.core.body_divisor(),
+      (long long)m.body_steps, (long long)m.body_missed, (long long)m.body_landed,
+      double(m.phase_shift_ns) * 1e-3, m.rt_priority.load() ? "true" : "false",
+      m.memory_locked.load() ? "true" : "false", (long long)m.dumps_written.load(),
+      (long long)m.dumps_skipped.load());
   return std::string(head) + "\"jitter_us\":" + q(m.jitter) + ",\"tick_us\":" + q(m.work) +
-         ",\"step_us\":" + q(m.step) + ",\"mailbox_us\":" + q(m.mailbox) +
-         ",\"pose_age_us\":" + q(m.pose_age) + ",\"pose_to_publish_us\":" + q(m.pose_to_publish) +
-         "," + tail;
+         ",\"step_us\":" + q(m.step) + ",\"body_step_us\":" + q(m.body_work) +
+         ",\"mailbox_us\":" + q(m.mailbox) + ",\"pose_age_us\":" + q(m.pose_age) +
+         ",\"pose_to_publish_us\":" + q(m.pose_to_publish) + "," + tail;
 }
 
 int run_realtime(const Scene& scene, const Options& options) {
@@ -1157,6 +1253,7 @@ int run_realtime(const Scene& scene, const Options& options) {
   cfg.rate_hz = options.rate_hz;
   cfg.deterministic = options.deterministic;
   cfg.device_clock = options.device_clock;
+  cfg.multirate = options.multirate;
   std::string error;
   if (cfg.deterministic && cfg.device_clock) {
     std::fprintf(stderr,
@@ -1167,6 +1264,7 @@ int run_realtime(const Scene& scene, const Options& options) {
     std::fprintf(stderr, "softbreak-server: %s\n", error.c_str());
     return 2;
   }
+  if (options.body_divisor > 0) cfg.body_divisor = options.body_divisor;  // the flag wins
   std::string url = options.lcm_url;
   if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
   if (url.empty()) {
@@ -1192,8 +1290,9 @@ int run_realtime(const Scene& scene, const Options& options) {
                "softbreak-server: scene %s, %zu tool(s), %s at %g Hz (world dt %g s, the scene's "
                "%g s replaced; %d substep(s)), LCM %s\n",
                scene.name.c_str(), scene.tools.size(),
-               cfg.deterministic  ? "one step per pose"
+               cfg.deterministic  ? "one tick per pose"
                : cfg.device_clock ? "device-clocked steps (clock fallback)"
+               : cfg.multirate    ? "multirate (body steps on their own thread)"
                                   : "fixed rate",
                cfg.rate_hz, 1.0 / cfg.rate_hz, scene.world.dt, scene.world.substeps, url.c_str());
   while (!server.finished()) {

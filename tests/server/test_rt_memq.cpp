@@ -150,6 +150,54 @@ static void test_memq_realtime_press_breaks(void**) {
   summary(s);
 }
 
+// Multirate: the body thread steps every N ticks, the tick loop renders each tick from the last
+// body step's contact model. Every tick still sends a force, the press still grows and breaks
+// the block, the body thread's steps are counted and reach the tick loop, and RESET (which
+// the body thread performs) gives the fresh block back.
+static void test_memq_multirate_press_breaks(void**) {
+  Memq& mq = rtt::keep<Memq>();
+  Client& c = rtt::keep<Client>("memq://", mq.lcm);
+  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
+  sbs::rt::Config cfg = test_config();
+  cfg.multirate = true;
+  cfg.body_divisor = rtt::kRate >= 1000 ? 4 : 2;  // body steps of 4 ms (8 ms at 250 Hz)
+  cfg.watchdog = 5.0;
+  start(s, cfg, mq.lcm);
+  const int64_t sent = rtt::stream_press(c, 1.4, 0.05, 0.031);
+  std::vector<Force> f;
+  for (const Force& x : c.forces())
+    if (x.pose_seq >= 0) f.push_back(x);
+  size_t at_peak = 0;
+  double after = 0;
+  const double peak = rtt::peak_and_min_after(f, &after, &at_peak);
+  std::printf("multirate press: %zu forces, peak %.3f N at %zu, then down to %.3f N, %lld splits\n",
+              f.size(), peak, at_peak, after, (long long)c.fracture_splits());
+  assert_true(double(f.size()) > 0.7 * double(sent));
+  for (size_t i = 1; i < f.size(); ++i) assert_true(f[i].pose_seq >= f[i - 1].pose_seq);
+  assert_true(f[at_peak / 8].magnitude() < f[at_peak / 4].magnitude());
+  assert_true(peak > 1.0);
+  assert_true(after < 0.8 * peak);
+  assert_true(rtt::wait_for([&] { return c.status().splits > 0 && c.topologies() > 1; }, 2));
+  const int lift = int(0.4 * rtt::kRate);  // out of the block, then RESET
+  for (int i = 0; i <= lift; ++i, rtt::sleep_s(1 / rtt::kRate)) {
+    const double p[3] = {0.05, 0.05, 0.04 + 0.04 * i / double(lift)};
+    c.pose(20000 + i, p);
+  }
+  c.command(SOFTBREAK_COMMAND_T_RESET);
+  assert_true(rtt::wait_for([&] { return c.status().splits == 0 && c.status().nodes == 726; }, 2));
+  const nlohmann::json j = summary(s);
+  assert_string_equal(j["clock"].get<std::string>().c_str(), "multirate");
+  const int64_t ticks = j["ticks"].get<int64_t>(), steps = j["body_steps"].get<int64_t>();
+  const int64_t n = j["body_divisor"].get<int64_t>();
+  assert_int_equal(n, int64_t(cfg.body_divisor));
+  // One body step every N ticks, less those the body thread missed (counted).
+  assert_true(steps + j["body_missed"].get<int64_t>() <= ticks / n + 2);
+  assert_true(steps >= ticks / n / 2);
+  assert_true(j["body_landed"].get<int64_t>() <= steps);
+  assert_true(j["body_landed"].get<int64_t>() >= steps / 2);
+  assert_int_equal(j["unstable_steps"].get<int64_t>(), 0);
+}
+
 static void test_memq_bad_poses_refused(void**) {
   Memq& mq = rtt::keep<Memq>();
   Client& c = rtt::keep<Client>("memq://", mq.lcm);
@@ -605,6 +653,7 @@ int main(void) {
       RT_TEST(test_memq_sequence_numbers),
       RT_TEST(test_memq_deterministic_press_breaks),
       RT_TEST(test_memq_realtime_press_breaks),
+      RT_TEST(test_memq_multirate_press_breaks),
       RT_TEST(test_memq_bad_poses_refused),
       RT_TEST(test_memq_far_poses_never_replace_good_ones),
       RT_TEST(test_memq_device_clock),
