@@ -854,11 +854,10 @@ struct Server::Impl {
   // Multirate's body thread: steps the world every body_divisor periods on absolute deadlines,
   // each step by that many periods with the poses the tick loop handed over last, and hands
   // back each tool's contact model; it also serves the viewer, the dumps and RESET, which need
-  // the world. Below the I/O thread's priority: the tick loop and the forces' way out come
-  // first.
+  // the world. At normal priority (not SCHED_FIFO): every real-time thread, the hub's and the
+  // device's included, preempts it, and a body step that runs long (a fracture) cannot make the
+  // kernel throttle the real-time threads of its CPU (sched_rt_runtime_us), the tick loop's.
   void body_loop() {
-    std::string why;
-    if (cfg.realtime_priority) try_fifo(cfg.priority - 2, why);  // the loop says if it cannot
     prefault_stack();
     const int64_t divisor = core.body_divisor();
     const int64_t body_period = period_ns * divisor;

@@ -9,6 +9,8 @@
 //               connections (one publishes, one subscribes), all on loopback
 //   tcpq-nolock the same with the server's phase lock off (poses wait up to a whole tick)
 //   tcpq-device the same with --clock device: each pose's arrival starts its step at once
+//   tcpq-multirate the same with --clock multirate: the body steps every --body-divisor (4)
+//               ticks on a thread of its own, the tick renders its local contact model
 //   memq        the server inside this process over memq:// (no sockets: the floor)
 // Priorities: the server tries SCHED_FIFO 80/79 (its default); with --priority the hub gets 70
 // and the client threads 60, as a deployment on a dedicated machine would have them.
@@ -68,6 +70,7 @@ struct Args {
               scene = SB_SOURCE_DIR "/server/scenes/paper-sphere.json";
   std::vector<std::string> runs = {"tcpq", "memq"};
   bool priority = true;
+  int body_divisor = 4;  // tcpq-multirate
 };
 
 void try_fifo(int prio) {
@@ -197,7 +200,7 @@ struct Result {
   std::vector<double> rtt;
 };
 
-bool run_tcpq(const Args& a, bool phase_lock, bool device_clock, Result& r) {
+bool run_tcpq(const Args& a, bool phase_lock, const char* clock, Result& r) {
   int hub_out = -1, srv_out = -1;
   std::vector<std::string> hub_argv = {SB_HUB_BIN, "--port", "0", "--quiet"};
   if (a.priority) hub_argv.insert(hub_argv.end(), {"--priority", "70"});
@@ -207,9 +210,10 @@ bool run_tcpq(const Args& a, bool phase_lock, bool device_clock, Result& r) {
   if (colon == std::string::npos) return false;
   const std::string url = "tcpq://127.0.0.1:" + line.substr(colon + 1);
   const std::string scene = scene_file(a, phase_lock);
-  const pid_t srv = spawn({SB_SERVER_BIN, "--scene", scene, "--lcm-url", url, "--rate",
-                           std::to_string(a.rate), "--clock", device_clock ? "device" : "fixed"},
-                          &srv_out);
+  const pid_t srv =
+      spawn({SB_SERVER_BIN, "--scene", scene, "--lcm-url", url, "--rate", std::to_string(a.rate),
+             "--clock", clock, "--body-divisor", std::to_string(a.body_divisor)},
+            &srv_out);
   usleep(500000);
   lcm_t* pub = lcm_create(url.c_str());
   lcm_t* sub = lcm_create(url.c_str());
@@ -357,6 +361,8 @@ int main(int argc, char** argv) {
       a.trace = argv[++i];
     else if (o == "--scene" && v)
       a.scene = argv[++i];
+    else if (o == "--body-divisor" && v)
+      a.body_divisor = std::atoi(argv[++i]);
     else if (o == "--no-priority")
       a.priority = false;
     else if (o == "--runs" && v) {
@@ -367,7 +373,8 @@ int main(int argc, char** argv) {
       std::fprintf(
           stderr,
           "usage: bench_realtime [--seconds S] [--rate HZ] [--csv FILE] [--samples PREFIX]\n"
-          "         [--runs tcpq,tcpq-nolock,tcpq-device,memq] [--scene FILE] [--no-priority]\n"
+          "         [--runs tcpq,tcpq-nolock,tcpq-device,tcpq-multirate,memq] [--scene FILE]\n"
+          "         [--body-divisor N] [--no-priority]\n"
           "       bench_realtime --trace FILE [--scene FILE]\n");
       return 2;
     }
@@ -383,11 +390,12 @@ int main(int argc, char** argv) {
     Result r;
     r.run = run;
     std::fprintf(stderr, "bench_realtime: %s, %g s at %g Hz...\n", run.c_str(), a.seconds, a.rate);
-    const bool ok = run == "memq"          ? run_memq(a, r)
-                    : run == "tcpq"        ? run_tcpq(a, true, false, r)
-                    : run == "tcpq-nolock" ? run_tcpq(a, false, false, r)
-                    : run == "tcpq-device" ? run_tcpq(a, true, true, r)
-                                           : false;
+    const bool ok = run == "memq"             ? run_memq(a, r)
+                    : run == "tcpq"           ? run_tcpq(a, true, "fixed", r)
+                    : run == "tcpq-nolock"    ? run_tcpq(a, false, "fixed", r)
+                    : run == "tcpq-device"    ? run_tcpq(a, true, "device", r)
+                    : run == "tcpq-multirate" ? run_tcpq(a, true, "multirate", r)
+                                              : false;
     if (!ok) {
       std::fprintf(stderr, "bench_realtime: run %s failed\n", run.c_str());
       return 1;
@@ -408,7 +416,8 @@ int main(int argc, char** argv) {
       "max_us,"
       "tick_p50_us,tick_p99_us,tick_max_us,rtt_p50_us,rtt_p99_us,rtt_max_us,server_pose_to_publish_"
       "p99_us,"
-      "poses_sent,answered,splits,realtime_priority\n";
+      "poses_sent,answered,splits,realtime_priority,body_divisor,body_steps,body_missed,"
+      "body_step_p50_us,body_step_p99_us,body_step_max_us\n";
   if (csv) std::fputs(header, csv);
   std::printf("%-12s %8s %7s %9s %22s %22s %24s %7s\n", "run", "ticks", "missed", "missed%",
               "jitter p50/p99/max us", "tick p50/p99/max us", "round trip p50/p99/max us",
@@ -428,14 +437,28 @@ int main(int argc, char** argv) {
     if (csv)
       std::fprintf(csv,
                    "%s,%g,%g,%.0f,%.0f,%.4f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%lld,"
-                   "%zu,%lld,%s\n",
+                   "%zu,%lld,%s,%lld,%lld,%lld,%.1f,%.1f,%.1f\n",
                    r.run.c_str(), a.seconds, a.rate, ticks, missed, 100 * missed / ticks,
                    s["jitter_us"]["p50"].get<double>(), s["jitter_us"]["p99"].get<double>(),
                    s["jitter_us"]["max"].get<double>(), s["tick_us"]["p50"].get<double>(),
                    s["tick_us"]["p99"].get<double>(), s["tick_us"]["max"].get<double>(), p50, p99,
                    mx, s["pose_to_publish_us"]["p99"].get<double>(), (long long)r.sent,
                    r.rtt.size(), (long long)s["splits"].get<int64_t>(),
-                   s["realtime_priority"].get<bool>() ? "true" : "false");
+                   s["realtime_priority"].get<bool>() ? "true" : "false",
+                   (long long)s.value("body_divisor", int64_t(0)),
+                   (long long)s.value("body_steps", int64_t(0)),
+                   (long long)s.value("body_missed", int64_t(0)),
+                   s.contains("body_step_us") ? s["body_step_us"]["p50"].get<double>() : 0.0,
+                   s.contains("body_step_us") ? s["body_step_us"]["p99"].get<double>() : 0.0,
+                   s.contains("body_step_us") ? s["body_step_us"]["max"].get<double>() : 0.0);
+    if (s.value("body_divisor", int64_t(0)) > 0)
+      std::printf(
+          "%-12s body: every %lld ticks, %lld steps, %lld missed, step p50/p99/max %.0f / "
+          "%.0f / %.0f us\n",
+          r.run.c_str(), (long long)s["body_divisor"].get<int64_t>(),
+          (long long)s["body_steps"].get<int64_t>(), (long long)s["body_missed"].get<int64_t>(),
+          s["body_step_us"]["p50"].get<double>(), s["body_step_us"]["p99"].get<double>(),
+          s["body_step_us"]["max"].get<double>());
   }
   if (csv) std::fclose(csv);
   std::printf("wrote %s; reproduce with: bench_realtime --seconds %g --rate %g --runs ",
