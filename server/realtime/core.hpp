@@ -260,6 +260,8 @@ class Core {
   // Body side: steps the world by the body period with the tools at in's poses.
   void body_step(const BodyInput& in, BodyResult& out);
   const ModelBlend& blend(int tool) const { return tools_[size_t(tool)].blend; }
+  // Splits of the world so far, as the thread that steps it counts them (the viewer's count).
+  int64_t body_splits() const { return body_splits_; }
   // RESET on the body side: the tools are placed at in's poses.
   sb_world* swap_world_body(sb_world* fresh, const BodyInput& in);
 

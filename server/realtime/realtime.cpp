@@ -411,7 +411,7 @@ struct Server::Impl {
       t.span.splits += s.splits;
       t.span.tick_last = s.tick_last;
     }
-    t.splits_total = core.counters().splits_total;
+    t.splits_total = core.body_splits();  // counted where the world steps
     // A snapshot the I/O side never took is replaced, but its splits are carried forward.
     carry = topology.publish() ? topology.back().span : FractureSpan();
     published_version = t.version;
@@ -831,7 +831,7 @@ struct Server::Impl {
     core.stop_outputs();
     const ForceBatch last = force_batch(core.ticks());
     for (int tries = 0; !forces.push(last) && tries < 1000; ++tries) usleep(100);  // 0.1 s at most
-    if (retire_later) {
+    if (retire_later && !cfg.multirate) {  // in multirate the body thread's
       sb_world_destroy(retire_later);
       retire_later = nullptr;
     }
