@@ -1263,7 +1263,8 @@ int run_realtime(const Scene& scene, const Options& options) {
     std::fprintf(stderr, "softbreak-server: %s\n", error.c_str());
     return 2;
   }
-  if (options.body_divisor > 0) cfg.body_divisor = options.body_divisor;  // the flag wins
+  if (options.multirate) cfg.multirate = true;  // the flags win over the scene's keys
+  if (options.body_divisor > 0) cfg.body_divisor = options.body_divisor;
   std::string url = options.lcm_url;
   if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
   if (url.empty()) {

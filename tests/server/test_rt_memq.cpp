@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "rt_support.hpp"
+#include "realtime/core.hpp"
 #include "realtime/realtime.hpp"
 
 namespace {
@@ -196,6 +197,47 @@ static void test_memq_multirate_press_breaks(void**) {
   assert_true(j["body_landed"].get<int64_t>() <= steps);
   assert_true(j["body_landed"].get<int64_t>() >= steps / 2);
   assert_int_equal(j["unstable_steps"].get<int64_t>(), 0);
+}
+
+// Multirate without a clock (replay): one tick per pose, a body step every N of them landing N
+// ticks later; the forces sent are those of the core driven directly with the same poses, to
+// the bit.
+static void test_memq_deterministic_multirate(void**) {
+  Memq& mq = rtt::keep<Memq>();
+  Client& c = rtt::keep<Client>("memq://", mq.lcm);
+  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
+  sbs::rt::Config cfg = test_config(true);
+  cfg.multirate = true;
+  cfg.body_divisor = 4;
+  start(s, cfg, mq.lcm);
+  sbs::rt::Core& core = rtt::keep<sbs::rt::Core>();
+  std::string error;
+  if (!core.init(paper(), cfg, 0, error)) fail_msg("%s", error.c_str());
+  const int n = 800;
+  std::vector<double> want(size_t(3 * n));
+  for (int i = 0; i < n; ++i) {
+    double p[3];
+    rtt::press_position(i * 1e-3, 0.05, 0.012, p);
+    c.pose(i, p);
+    sbs::rt::Pose q;
+    q.seq = i;
+    std::memcpy(q.position, p, sizeof q.position);
+    assert_int_equal(core.offer_pose(q, core.ticks() * core.period_ns()), -1);
+    core.tick(core.ticks() * core.period_ns());
+    std::memcpy(&want[size_t(3 * i)], core.out(0).force, 3 * sizeof(double));
+  }
+  assert_true(core.out(0).contacts > 0);
+  assert_true(rtt::wait_for([&] { return c.force_count() >= size_t(n); }, 30));
+  const std::vector<Force> f = c.forces();
+  assert_int_equal(f.size(), n);
+  for (int i = 0; i < n; ++i) {
+    assert_int_equal(f[size_t(i)].pose_seq, i);
+    assert_memory_equal(f[size_t(i)].force, &want[size_t(3 * i)], 3 * sizeof(double));
+  }
+  assert_true(f[size_t(n - 1)].magnitude() > 0.3);
+  const nlohmann::json j = summary(s);
+  assert_string_equal(j["mode"].get<std::string>().c_str(), "deterministic");
+  assert_string_equal(j["clock"].get<std::string>().c_str(), "multirate");
 }
 
 static void test_memq_bad_poses_refused(void**) {
@@ -654,6 +696,7 @@ int main(void) {
       RT_TEST(test_memq_deterministic_press_breaks),
       RT_TEST(test_memq_realtime_press_breaks),
       RT_TEST(test_memq_multirate_press_breaks),
+      RT_TEST(test_memq_deterministic_multirate),
       RT_TEST(test_memq_bad_poses_refused),
       RT_TEST(test_memq_far_poses_never_replace_good_ones),
       RT_TEST(test_memq_device_clock),
