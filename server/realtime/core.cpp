@@ -140,7 +140,7 @@ void ModelBlend::land(const ContactModel& m, const double x[3]) {
     now.x0[i] = x[i];
   }
   for (int i = 0; i < 9; ++i) now.K[i] = (1 - s) * from_.K[i] + s * to_.K[i];
-  now.contacts = to_.contacts > 0 || from_.contacts > 0 ? std::max(to_.contacts, 1) : 0;
+  now.contacts = to_.contacts;
   from_ = now;
   to_ = m;
   if (hold_only_) {
@@ -322,6 +322,7 @@ sb_world* Core::swap_world(sb_world* fresh) {
   nodes_ = c.nodes;
   counters_.splits_total = body_splits_ = 0;
   span_ = FractureSpan();
+  inflight_valid_ = false;  // multirate: a step of the old world does not land
   ++topology_version_;
   return old;
 }

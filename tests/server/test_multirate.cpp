@@ -245,6 +245,41 @@ static void test_multirate_contact_lost(void**) {
   assert_true(lost >= full_lost && lost <= full_lost + 8);  // seen within two body periods
 }
 
+// The virtual coupling and the passivity observer at the tick rate on the model's force: the
+// omega preset's spring renders the press, the clamp holds, the port stays passive, and the
+// result is close to the coupled full-rate run's.
+static void test_multirate_coupled(void**) {
+  double peak_full = 0, peak_multi = 0, worst = 0;
+  for (int divisor : {0, 4}) {
+    Config cfg;
+    cfg.watchdog = 10;
+    assert_true(apply_device_preset("omega", cfg));
+    cfg.multirate = divisor > 0;
+    cfg.body_divisor = 4;
+    Core core;
+    std::string error;
+    if (!core.init(paper_scene(), cfg, 0, error)) fail_msg("%s", error.c_str());
+    assert_true(core.coupled());
+    Pose p;
+    p.position[0] = 0.05, p.position[1] = 0.05;
+    for (int64_t t = 0; t < 1000; ++t) {
+      p.position[2] = press_z(t, false);
+      assert_int_equal(core.offer_pose(p, t * kMs), -1);
+      core.tick(t * kMs);
+      const double* f = core.out(0).force;
+      const double m = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+      assert_true(m <= cfg.max_force + 1e-12);
+      worst = std::min(worst, core.passivity_energy(0));
+      (divisor ? peak_multi : peak_full) = std::max(divisor ? peak_multi : peak_full, f[2]);
+    }
+  }
+  std::printf("coupled: peak %.3f N full rate, %.3f N multirate (N = 4); lowest energy %.3g J\n",
+              peak_full, peak_multi, worst);
+  assert_true(peak_full > 0.5);
+  assert_true(std::fabs(peak_multi - peak_full) < 0.05 * peak_full);
+  assert_true(worst >= 0);
+}
+
 static void test_multirate_config(void**) {
   Config c;
   std::string error;
@@ -287,6 +322,7 @@ int main(void) {
       cmocka_unit_test(test_model_blend),
       cmocka_unit_test(test_multirate_against_full_rate),
       cmocka_unit_test(test_multirate_contact_lost),
+      cmocka_unit_test(test_multirate_coupled),
       cmocka_unit_test(test_multirate_config),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
