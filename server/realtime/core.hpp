@@ -1,7 +1,11 @@
-// The server's simulation core, shared by the fixed-rate, device-clocked and deterministic loops:
-// the world, per-tool safety state (jump test, watchdog, force clamp and bounded rise, ramps),
-// the optional virtual coupling and the passivity observer and controller, and the copies the
-// outputs need. No threads, no I/O, and no allocation after init().
+// The server's simulation core, shared by the fixed-rate, device-clocked, multirate and
+// deterministic loops: the world, per-tool safety state (jump test, watchdog, force clamp and
+// bounded rise, ramps), the optional virtual coupling and the passivity observer and controller,
+// the multirate contact models, and the copies the outputs need. No threads, no I/O, and no
+// allocation after init(). In multirate real time two threads share it: the body thread calls
+// body_step, swap_world_body, copy_positions, copy_tets, take_fracture and world(); the tick
+// loop everything else but tick() (the state each side writes is its own; they exchange only
+// BodyInput and BodyResult, by copy).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -207,8 +211,10 @@ class Core {
   sb_world* swap_world(sb_world* fresh);
 
   // One tick at time now_ns: steps by the period unless paused, reads the wrenches and applies
-  // the safety stage. Returns false if the step was unstable (rolled back by the library); the
-  // outputs then hold their last forces (the step made none) and the tools are placed.
+  // the safety stage. Multirate (one thread: tests, replay): every body_divisor() ticks the body
+  // step started a body period before lands and the next one is taken; each tick renders. Returns
+  // false if the step was unstable (rolled back by the library); the outputs then hold their last
+  // forces (the step made none) and the tools are placed.
   bool tick(int64_t now_ns);
 
   // Every tool's output set to zero with state kStateStopped (the shutdown message).
