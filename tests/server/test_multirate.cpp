@@ -146,6 +146,46 @@ static void test_contact_stiffness_query(void**) {
   assert_int_equal(sb_tool_get_contact_stiffness(nullptr, 0, K), SB_ERR_NULL);
 }
 
+// The tool's orientation is used: a cylinder lying along x (turned 90 degrees about y) pressed
+// sideways into the block has contact normals in the y-z plane only, so K has no x row or
+// column, while its round side gives y some stiffness (its flat end, were the turn ignored,
+// would give neither). A destroyed tool is refused.
+static void test_contact_stiffness_turned_tool(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.fracture = 0;
+  sb_world* w = sbt::paper_world(def);
+  sb_tool_def t = sb_default_tool_def();
+  t.shape = SB_TOOL_CYLINDER;
+  t.radius = 0.01;
+  t.half_length = 0.08;  // longer than the block: its flat ends stay outside
+  const double h = std::sqrt(0.5);
+  t.pose.orientation[0] = h, t.pose.orientation[2] = h;  // local z onto world x
+  // The axis between two rows of nodes, so that both rows touch its round side off its bottom.
+  t.pose.position[0] = 0.05, t.pose.position[1] = 0.045, t.pose.position[2] = 0.062;
+  int32_t id = -1;
+  SB_CHECK(sb_tool_create(w, &t, &id));
+  for (int k = 0; k < 120; ++k) {
+    sb_pose p = t.pose;
+    p.position[2] = 0.062 - 0.00005 * k;  // 4 mm into the top at 5 cm/s
+    SB_CHECK(sb_tool_set_pose(w, id, &p));
+    SB_CHECK(sb_world_step(w, 1));
+  }
+  int32_t contacts = 0;
+  SB_CHECK(sb_tool_get_wrench(w, id, nullptr, nullptr, &contacts));
+  assert_true(contacts > 5);
+  double K[9];
+  SB_CHECK(sb_tool_get_contact_stiffness(w, id, K));
+  std::printf("turned cylinder: Kxx %.3g Kyy %.3g Kzz %.3g N/m, %d contacts\n", K[0], K[4], K[8],
+              contacts);
+  assert_true(K[8] > 100);
+  for (int i : {0, 1, 2, 3, 6}) assert_true(std::fabs(K[i]) <= 1e-9 * K[8]);
+  assert_true(K[4] > 0.01 * K[8]);
+  SB_CHECK(sb_tool_destroy(w, id));
+  assert_int_equal(sb_tool_get_contact_stiffness(w, id, K), SB_ERR_RANGE);
+  assert_non_null(std::strstr(sb_last_error(), "destroyed"));
+  sb_world_destroy(w);
+}
+
 // The blend alone: a landing moves the output by 1/N of the models' difference, the new model
 // is reached after N ticks, a contact-less model lands at once, and the model never pulls.
 static void test_model_blend(void**) {
@@ -319,6 +359,7 @@ static void test_multirate_config(void**) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_contact_stiffness_query),
+      cmocka_unit_test(test_contact_stiffness_turned_tool),
       cmocka_unit_test(test_model_blend),
       cmocka_unit_test(test_multirate_against_full_rate),
       cmocka_unit_test(test_multirate_contact_lost),
