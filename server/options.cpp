@@ -20,6 +20,8 @@ void usage(FILE* to) {
                "                    multirate: the body steps on a thread of its own every N\n"
                "                    ticks and each tick renders a local model of the contact\n"
                "  --body-divisor N  multirate: ticks per body step, 1..64 (default 4)\n"
+               "  --body-catch-up   multirate: a body step that overran makes the next one cover\n"
+               "                    the ticks it took (up to max_body_divisor), not skip them\n"
                "  --deterministic   real-time mode without a clock: each received pose advances\n"
                "                    exactly one step (replaying a log gives identical forces)\n"
                "  --dump DIR        write numbered PNG frames of the body into DIR\n"
@@ -59,6 +61,8 @@ int parse_options(int argc, char** argv, Options& o, bool* exit_now) {
         o.multirate = true;
       else if (std::strcmp(c, "fixed"))
         return bad("--clock must be fixed, device or multirate, got", c);
+    } else if (!std::strcmp(a, "--body-catch-up")) {
+      o.body_catch_up = true;
     } else if (!std::strcmp(a, "--body-divisor") && has_value) {
       if (!parse_number(argv[++i], &v) || !(v >= 1 && v <= 64) || v != double(int(v)))
         return bad("--body-divisor must be a whole number in 1..64, got", argv[i]);

@@ -15,6 +15,7 @@ struct Options {
   bool multirate = false;      // --clock multirate: the body steps on its own thread every
                                // body_divisor ticks; the tick renders from its contact model
   int body_divisor = 0;        // --body-divisor N (0: the scene's, else 4)
+  bool body_catch_up = false;  // --body-catch-up: a late body step covers the ticks it missed
   // Render dumps (both modes).
   std::string dump_dir;         // empty: no dumps
   int dump_every = 10;          // steps (offline) or ticks between frames

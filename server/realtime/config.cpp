@@ -43,6 +43,7 @@ const NumberKey kNumbers[] = {
     {"coupling_damping", &Config::coupling_damping, 0, 1e5},
     {"coupling_mass", &Config::coupling_mass, 1e-6, 100},
     {"body_divisor", &Config::body_divisor, 1, 64},
+    {"max_body_divisor", &Config::max_body_divisor, 1, 64},
     {"max_model_stiffness", &Config::max_model_stiffness, 0, 1e9},
 };
 const BoolKey kBools[] = {
@@ -52,6 +53,7 @@ const BoolKey kBools[] = {
     {"passivity_control", &Config::passivity_control},
     {"multirate", &Config::multirate},
     {"multirate_hold", &Config::multirate_hold},
+    {"body_catch_up", &Config::body_catch_up},
 };
 
 // Device classes by their data sheets' peak force and the stiffness they render stably: the
@@ -157,6 +159,12 @@ bool validate_config(const Config& cfg, std::string& error) {
   }
   if (cfg.body_divisor != std::floor(cfg.body_divisor)) {
     error = "server.body_divisor = " + show(cfg.body_divisor) + " must be a whole number of ticks";
+    return false;
+  }
+  if (cfg.max_body_divisor != std::floor(cfg.max_body_divisor) ||
+      cfg.max_body_divisor < cfg.body_divisor) {
+    error = "server.max_body_divisor = " + show(cfg.max_body_divisor) +
+            " must be a whole number of ticks, >= server.body_divisor = " + show(cfg.body_divisor);
     return false;
   }
   if (cfg.multirate && cfg.device_clock) {

@@ -12,14 +12,19 @@ struct Config {
                                   // device's servo loop sets the rate); the clock steps only when
                                   // no pose came for device_timeout, so the watchdog still trips
   double device_timeout = 0.002;  // s: device clock, the longest wait for a pose before a step
-  bool multirate = false;         // --clock multirate: the body steps on a thread of its own every
-                           // body_divisor ticks (by that many periods) while each tick renders
-                           // from the last body step's local contact model (core.hpp)
-  double body_divisor = 4;             // ticks a body step (an integer, 1..64)
-  bool multirate_hold = false;         // render the last body force held (no stiffness): comparison
-  double max_model_stiffness = 20000;  // N/m: the local model's stiffness is scaled to at most
-                                       // this (its trace), so the tick never renders a stiffer
-                                       // spring than this
+  // --- multirate (--clock multirate): the body steps on a thread of its own every body_divisor
+  // ticks, by that many periods, while each tick renders from the last body step's local
+  // contact model (core.hpp) ---
+  bool multirate = false;
+  double body_divisor = 4;  // ticks a body step (a whole number, 1..64)
+  // A body step that overran its period makes the next one cover the ticks it took (simulated
+  // time keeps to the wall), up to max_body_divisor; off: the missed periods are skipped.
+  bool body_catch_up = false;
+  double max_body_divisor = 16;  // ticks: the longest step catching up may make
+  bool multirate_hold = false;   // render the last body force held (no stiffness): comparison
+  // N/m: the local model's stiffness is scaled to a trace of at most this, so the tick never
+  // renders a stiffer spring.
+  double max_model_stiffness = 20000;
   // --- safety (all in scene units: metres, newtons, seconds by default) ---
   double max_tool_speed = 2.0;         // a pose farther from the last accepted one than this
                                        // speed allows over the time between them is refused

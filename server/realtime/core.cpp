@@ -120,8 +120,9 @@ double ModelBlend::weight() const {
   return std::min(1.0, double(since_ + 1) / double(blend_ticks_));
 }
 
-void ModelBlend::land(const ContactModel& m, const double x[3]) {
+void ModelBlend::land(const ContactModel& m, const double x[3], int64_t blend_ticks) {
   ++landings_;
+  if (blend_ticks > 0) blend_ticks_ = blend_ticks;
   if (m.contacts == 0) {  // contact lost: zero at once, as at full rate
     from_ = to_ = m;
     since_ = blend_ticks_;
@@ -205,6 +206,8 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
     t.blend.configure(divisor_, cfg.multirate_hold);
   }
   max_model_k_ = cfg.max_model_stiffness;
+  rate_hz_ = cfg.rate_hz;
+  body_ticks_ = std::max<int64_t>(divisor_, 1);
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = landed_nodes_ = c.nodes;
@@ -403,6 +406,14 @@ void Core::body_input(BodyInput& in) const {
 }
 
 void Core::body_step(const BodyInput& in, BodyResult& out) {
+  const int64_t ticks = in.ticks > 0 ? in.ticks : divisor_;
+  if (ticks != body_ticks_) {  // catching up: this step covers the time the last one took
+    sb_world_def def;
+    sb_world_get_def(world_, &def);
+    def.dt = double(ticks) / rate_hz_;
+    if (sb_world_set_def(world_, &def) == SB_OK) body_ticks_ = ticks;
+  }
+  out.ticks = int32_t(body_ticks_);
   for (int i = 0; i < in.tools; ++i) {
     Tool& t = tools_[size_t(i)];
     if (in.place_seq[i] != t.body_place_seq) {
@@ -444,7 +455,7 @@ void Core::land(const BodyResult& r) {
   if (!r.stable) return;  // a refused step made no new model: the old one goes on
   for (int i = 0; i < tool_count(); ++i) {
     Tool& t = tools_[size_t(i)];
-    t.blend.land(r.model[i], t.world_pose.position);
+    t.blend.land(r.model[i], t.world_pose.position, r.ticks);
   }
 }
 

@@ -146,7 +146,8 @@ class ModelBlend {
     hold_only_ = hold_only;
   }
   // A new body step's model, landing with the tool at x.
-  void land(const ContactModel& m, const double x[3]);
+  // blend_ticks > 0: the blend's length from now on (the body period that step covered).
+  void land(const ContactModel& m, const double x[3], int64_t blend_ticks = 0);
   // The force and torque to render with the tool at x; advances the blend by one tick.
   void render(const double x[3], double f[3], double torque[3]);
   const ContactModel& newest() const { return to_; }
@@ -244,13 +245,15 @@ class Core {
   // What the body step needs of the tick side: where each tool is, and whether to place it.
   struct BodyInput {
     int32_t tools = 0;
-    int64_t tick = 0;  // the tick it was taken at (fracture spans)
+    int64_t tick = 0;   // the tick it was taken at (fracture spans)
+    int32_t ticks = 0;  // periods the step is to cover (0: body_divisor())
     sb_pose pose[kMaxTools];
     int64_t place_seq[kMaxTools] = {};  // a tool whose count moved is placed, not swept
   };
   // What a body step hands back: each tool's contact model and the body's counts.
   struct BodyResult {
     bool stable = true;  // false: the library refused the step; the models are not new
+    int32_t ticks = 0;   // periods the step covered
     ContactModel model[kMaxTools];
     int64_t splits_total = 0, unstable = 0;
     int32_t nodes = 0, topology_version = 0;
@@ -329,6 +332,8 @@ class Core {
   BodyResult inflight_;  // tick(): the body step that lands at the next body tick
   bool inflight_valid_ = false;
   double max_model_k_ = 0;
+  double rate_hz_ = 1000;
+  int64_t body_ticks_ = 0;  // body side: periods the world's dt is now
   int32_t landed_nodes_ = 0;
   int64_t body_splits_ = 0, body_unstable_ = 0;  // body side's counts (handed over by land())
   int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0;

@@ -177,9 +177,10 @@ struct Server::Impl {
   Latest<Core::BodyResult> body_out;  // body thread -> tick loop: each body step's models
   std::atomic<bool> body_paused{false};
   std::thread body_thread;
-  Histogram body_work;                      // body thread: the work of a body step
-  int64_t body_steps = 0, body_missed = 0;  // body thread (read after join)
-  int64_t body_landed = 0;                  // tick loop: body steps it took
+  Histogram body_work;                               // body thread: the work of a body step
+  int64_t body_steps = 0, body_missed = 0;           // body thread (read after join)
+  int64_t body_ticks_total = 0, body_ticks_max = 0;  // periods the body steps covered
+  int64_t body_landed = 0;                           // tick loop: body steps it took
 
   // --- hand-over between the threads ---
   Latest<Pose> pose_box[kMaxTools];
@@ -860,16 +861,38 @@ struct Server::Impl {
   void body_loop() {
     prefault_stack();
     const int64_t divisor = core.body_divisor();
-    const int64_t body_period = period_ns * divisor;
+    const int64_t most = int64_t(cfg.max_body_divisor);
     const int64_t display_body = std::max<int64_t>(1, display_every / divisor);
     Core::BodyInput in;  // tools == 0 until the tick loop's first hand-over
-    int64_t release = mono_ns() + body_period;
+    // Time in ticks from t0: the body's steps have simulated up to `covered`; the next may
+    // start at covered + divisor.
+    const int64_t t0 = mono_ns();
+    int64_t covered = 0;
     while (!stop.load(std::memory_order_relaxed)) {
-      const timespec ts = to_timespec(release);
+      const int64_t target = covered + divisor;
+      const timespec ts = to_timespec(t0 + target * period_ns);
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
       const int64_t wake = mono_ns();
+      const int64_t now_tick = std::max(target, (wake - t0) / period_ns);
+      int64_t ticks = divisor;
+      if (cfg.body_catch_up) {
+        // This step covers every tick since the last one started (a long step is followed by
+        // a longer one, not by slow motion), up to max_body_divisor; beyond, time is dropped.
+        ticks = now_tick - covered;
+        if (ticks > most) {
+          body_missed += (ticks - most + divisor - 1) / divisor;
+          ticks = most;
+        }
+        covered = now_tick;
+      } else {
+        // Whole body periods already gone are skipped (and counted), not caught up in a burst.
+        const int64_t late = (now_tick - target) / divisor;
+        body_missed += late;
+        covered = target + late * divisor;
+      }
       if (body_in.take()) in = body_in.front();
+      in.ticks = int32_t(ticks);
       if (in.tools > 0) {
         if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world_body(w, in));
         if (retire_later && retired.push(retire_later)) retire_later = nullptr;
@@ -877,22 +900,17 @@ struct Server::Impl {
           core.body_step(in, body_out.back());
           body_out.publish();
           ++body_steps;
+          body_ticks_total += ticks;
+          body_ticks_max = std::max(body_ticks_max, ticks);
         }
         if (body_steps % display_body == 0) {
           produce_display(&in);
           wake_viewer();
         }
-        if (dumper && in.tick / dumper->every() != (in.tick - divisor) / dumper->every())
+        if (dumper && in.tick / dumper->every() != (in.tick - ticks) / dumper->every())
           offer_dump(in.tick / dumper->every());
       }
-      const int64_t end = mono_ns();
-      body_work.add(end - wake);
-      release += body_period;
-      if (end > release) {  // the step took longer than a body period: skip, do not burst
-        const int64_t skip = (end - release) / body_period + 1;
-        release += skip * body_period;
-        body_missed += skip;
-      }
+      body_work.add(mono_ns() - wake);
     }
     if (retire_later) {
       sb_world_destroy(retire_later);
@@ -1219,7 +1237,7 @@ std::string Server::summary_json() const {
       m.cfg.rate_hz, seconds, (long long)ticks, (long long)m.missed,
       ticks > 0 ? double(m.missed) / double(ticks) : 0.0, (long long)m.pose_steps,
       (long long)m.clock_steps, m.core.passivity_energy(0), (long long)c.passivity_corrections);
-  char tail[1536];
+  char tail[2048];
   std::snprintf(
       tail, sizeof tail,
       "\"poses_received\":%lld,\"poses_applied\":%lld,\"poses_superseded\":%lld,"
@@ -1229,6 +1247,7 @@ std::string Server::summary_json() const {
       "\"unstable_steps\":%lld,\"watchdog_trips\":%lld,\"reconnects\":%lld,\"reconnect_gap_ms\":%."
       "3f,"
       "\"body_divisor\":%lld,\"body_steps\":%lld,\"body_missed\":%lld,\"body_landed\":%lld,"
+      "\"body_catch_up\":%s,\"body_ticks_mean\":%.3f,\"body_ticks_max\":%lld,"
       "\"phase_shift_us\":%.1f,\"realtime_priority\":%s,\"memory_locked\":%s,"
       "\"dump_frames\":%lld,\"dump_skipped\":%lld}",
       (long long)m.poses_received.load(), (long long)c.applied, (long long)m.superseded.load(),
@@ -1238,9 +1257,11 @@ std::string Server::summary_json() const {
       (long long)c.unstable, (long long)c.watchdog_trips, (long long)m.link->reconnects(),
       double(m.link->reconnect_gap_ns()) * 1e-6, (long long)m.core.body_divisor(),
       (long long)m.body_steps, (long long)m.body_missed, (long long)m.body_landed,
-      double(m.phase_shift_ns) * 1e-3, m.rt_priority.load() ? "true" : "false",
-      m.memory_locked.load() ? "true" : "false", (long long)m.dumps_written.load(),
-      (long long)m.dumps_skipped.load());
+      m.cfg.body_catch_up ? "true" : "false",
+      m.body_steps > 0 ? double(m.body_ticks_total) / double(m.body_steps) : 0.0,
+      (long long)m.body_ticks_max, double(m.phase_shift_ns) * 1e-3,
+      m.rt_priority.load() ? "true" : "false", m.memory_locked.load() ? "true" : "false",
+      (long long)m.dumps_written.load(), (long long)m.dumps_skipped.load());
   return std::string(head) + "\"jitter_us\":" + q(m.jitter) + ",\"tick_us\":" + q(m.work) +
          ",\"step_us\":" + q(m.step) + ",\"body_step_us\":" + q(m.body_work) +
          ",\"mailbox_us\":" + q(m.mailbox) + ",\"pose_age_us\":" + q(m.pose_age) +
@@ -1265,6 +1286,7 @@ int run_realtime(const Scene& scene, const Options& options) {
   }
   if (options.multirate) cfg.multirate = true;  // the flags win over the scene's keys
   if (options.body_divisor > 0) cfg.body_divisor = options.body_divisor;
+  if (options.body_catch_up) cfg.body_catch_up = true;
   std::string url = options.lcm_url;
   if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
   if (url.empty()) {

@@ -71,6 +71,7 @@ struct Args {
   std::vector<std::string> runs = {"tcpq", "memq"};
   bool priority = true;
   int body_divisor = 4;  // tcpq-multirate
+  bool body_catch_up = false;
 };
 
 void try_fifo(int prio) {
@@ -210,10 +211,11 @@ bool run_tcpq(const Args& a, bool phase_lock, const char* clock, Result& r) {
   if (colon == std::string::npos) return false;
   const std::string url = "tcpq://127.0.0.1:" + line.substr(colon + 1);
   const std::string scene = scene_file(a, phase_lock);
-  const pid_t srv =
-      spawn({SB_SERVER_BIN, "--scene", scene, "--lcm-url", url, "--rate", std::to_string(a.rate),
-             "--clock", clock, "--body-divisor", std::to_string(a.body_divisor)},
-            &srv_out);
+  std::vector<std::string> srv_argv = {SB_SERVER_BIN, "--scene", scene, "--lcm-url", url};
+  srv_argv.insert(srv_argv.end(), {"--rate", std::to_string(a.rate), "--clock", clock});
+  srv_argv.insert(srv_argv.end(), {"--body-divisor", std::to_string(a.body_divisor)});
+  if (a.body_catch_up) srv_argv.push_back("--body-catch-up");
+  const pid_t srv = spawn(srv_argv, &srv_out);
   usleep(500000);
   lcm_t* pub = lcm_create(url.c_str());
   lcm_t* sub = lcm_create(url.c_str());
@@ -361,6 +363,8 @@ int main(int argc, char** argv) {
       a.trace = argv[++i];
     else if (o == "--scene" && v)
       a.scene = argv[++i];
+    else if (o == "--body-catch-up")
+      a.body_catch_up = true;
     else if (o == "--body-divisor" && v)
       a.body_divisor = std::atoi(argv[++i]);
     else if (o == "--no-priority")
@@ -374,7 +378,7 @@ int main(int argc, char** argv) {
           stderr,
           "usage: bench_realtime [--seconds S] [--rate HZ] [--csv FILE] [--samples PREFIX]\n"
           "         [--runs tcpq,tcpq-nolock,tcpq-device,tcpq-multirate,memq] [--scene FILE]\n"
-          "         [--body-divisor N] [--no-priority]\n"
+          "         [--body-divisor N] [--body-catch-up] [--no-priority]\n"
           "       bench_realtime --trace FILE [--scene FILE]\n");
       return 2;
     }

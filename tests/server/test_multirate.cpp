@@ -212,6 +212,11 @@ static void test_model_blend(void**) {
   for (int k = 0; k < 4; ++k) b.render(lifted, f, tq);
   assert_true(f[0] == 0 && f[1] == 0 && f[2] == 0);
   ContactModel none;
+  b.land(c, below, 8);  // a body step that covered 8 ticks: the blend takes 8
+  double first[3];
+  b.render(below, first, tq);
+  b.render(below, f, tq);
+  assert_true(std::fabs((f[2] - first[2]) - (2.1 - first[2]) / 7.0) < 1e-12);
   b.land(c, below);
   b.render(below, f, tq);
   assert_true(f[2] > 1.0);
@@ -354,6 +359,26 @@ static void test_multirate_config(void**) {
   sb_world_def def;
   SB_CHECK(sb_world_get_def(core.world(), &def));
   assert_true(def.dt == 0.004);
+  // A body step told to cover 8 ticks (catching up) steps by 8 periods and says so; the next
+  // of 4 goes back to 4.
+  Core::BodyInput in;
+  Core::BodyResult r;
+  core.body_input(in);
+  in.ticks = 8;
+  core.body_step(in, r);
+  assert_int_equal(r.ticks, 8);
+  SB_CHECK(sb_world_get_def(core.world(), &def));
+  assert_true(def.dt == 0.008);
+  in.ticks = 0;
+  core.body_step(in, r);
+  assert_int_equal(r.ticks, 4);
+  SB_CHECK(sb_world_get_def(core.world(), &def));
+  assert_true(def.dt == 0.004);
+  Config e;
+  e.body_divisor = 8;
+  e.max_body_divisor = 4;
+  assert_false(validate_config(e, error));
+  assert_non_null(std::strstr(error.c_str(), "server.max_body_divisor"));
 }
 
 int main(void) {

@@ -155,12 +155,13 @@ static void test_memq_realtime_press_breaks(void**) {
 // body step's contact model. Every tick still sends a force, the press still grows and breaks
 // the block, the body thread's steps are counted and reach the tick loop, and RESET (which
 // the body thread performs) gives the fresh block back.
-static void test_memq_multirate_press_breaks(void**) {
+static void multirate_press(bool catch_up) {
   Memq& mq = rtt::keep<Memq>();
   Client& c = rtt::keep<Client>("memq://", mq.lcm);
   sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
   sbs::rt::Config cfg = test_config();
   cfg.multirate = true;
+  cfg.body_catch_up = catch_up;
   cfg.body_divisor = rtt::kRate >= 1000 ? 4 : 2;  // body steps of 4 ms (8 ms at 250 Hz)
   cfg.watchdog = 5.0;
   start(s, cfg, mq.lcm);
@@ -191,8 +192,18 @@ static void test_memq_multirate_press_breaks(void**) {
   const int64_t ticks = j["ticks"].get<int64_t>(), steps = j["body_steps"].get<int64_t>();
   const int64_t n = j["body_divisor"].get<int64_t>();
   assert_int_equal(n, int64_t(cfg.body_divisor));
-  // One body step every N ticks, less those the body thread missed (counted).
-  assert_true(steps + j["body_missed"].get<int64_t>() <= ticks / n + 2);
+  const int64_t covered = std::llround(j["body_ticks_mean"].get<double>() * double(steps));
+  if (catch_up) {
+    // The body's steps cover the wall's ticks (less the shutdown ramp's, when it no longer
+    // steps), each at least N.
+    assert_true(j["body_ticks_max"].get<int64_t>() >= n);
+    assert_true(covered <= ticks + n);
+    assert_true(covered >= ticks - 2 * n - int64_t(cfg.ramp_down * cfg.rate_hz));
+  } else {
+    // One body step every N ticks, less those the body thread missed (counted).
+    assert_true(steps + j["body_missed"].get<int64_t>() <= ticks / n + 2);
+    assert_int_equal(j["body_ticks_max"].get<int64_t>(), n);
+  }
   assert_true(steps >= ticks / n / 2);
   assert_true(j["body_landed"].get<int64_t>() <= steps);
   assert_true(j["body_landed"].get<int64_t>() >= steps / 2);
@@ -238,6 +249,15 @@ static void test_memq_deterministic_multirate(void**) {
   const nlohmann::json j = summary(s);
   assert_string_equal(j["mode"].get<std::string>().c_str(), "deterministic");
   assert_string_equal(j["clock"].get<std::string>().c_str(), "multirate");
+}
+
+static void test_memq_multirate_press_breaks(void**) {
+  multirate_press(false);
+}
+
+// The same with catch-up: a body step that ran late makes the next cover the ticks it took.
+static void test_memq_multirate_catch_up(void**) {
+  multirate_press(true);
 }
 
 static void test_memq_bad_poses_refused(void**) {
@@ -696,6 +716,7 @@ int main(void) {
       RT_TEST(test_memq_deterministic_press_breaks),
       RT_TEST(test_memq_realtime_press_breaks),
       RT_TEST(test_memq_multirate_press_breaks),
+      RT_TEST(test_memq_multirate_catch_up),
       RT_TEST(test_memq_deterministic_multirate),
       RT_TEST(test_memq_bad_poses_refused),
       RT_TEST(test_memq_far_poses_never_replace_good_ones),
