@@ -172,6 +172,16 @@ struct Server::Impl {
   int64_t phase_shift_ns = 0;               // total phase moved by the phase lock (telemetry)
   int64_t pose_steps = 0, clock_steps = 0;  // device clock: steps a pose started, the clock
 
+  // --- multirate: the body thread steps the world; the tick loop renders from its models ---
+  Latest<Core::BodyInput> body_in;    // tick loop -> body thread: the tools' poses
+  Latest<Core::BodyResult> body_out;  // body thread -> tick loop: each body step's models
+  std::atomic<bool> body_paused{false};
+  std::thread body_thread;
+  Histogram body_work;                               // body thread: the work of a body step
+  int64_t body_steps = 0, body_missed = 0;           // body thread (read after join)
+  int64_t body_ticks_total = 0, body_ticks_max = 0;  // periods the body steps covered
+  int64_t body_landed = 0;                           // tick loop: body steps it took
+
   // --- hand-over between the threads ---
   Latest<Pose> pose_box[kMaxTools];
   Ring<int8_t, 64> commands;                    // PAUSE / RESUME
@@ -363,15 +373,25 @@ struct Server::Impl {
       forces_dropped.fetch_add(1, std::memory_order_relaxed);
   }
 
-  void produce_display() {
-    const int64_t tick = core.ticks() - 1;
+  // The world's positions (and topology when it changed) for the viewer, from the thread that
+  // steps the world: the tick loop, or in multirate the body thread (tick and poses: the body
+  // step's input).
+  void produce_display(const Core::BodyInput* body = nullptr) {
+    const int64_t tick = body ? body->tick : core.ticks() - 1;
     PositionsSnap& p = positions.back();
     p.tick = tick;
     p.utime = wall_us();
     p.version = core.topology_version();
     p.nodes = core.copy_positions(p.pos.data());
     p.tools = core.tool_count();
-    for (int i = 0; i < p.tools; ++i) core.tool_pose(i, p.tool_pos[i], p.tool_q[i]);
+    for (int i = 0; i < p.tools; ++i) {
+      if (!body) {
+        core.tool_pose(i, p.tool_pos[i], p.tool_q[i]);
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) p.tool_pos[i][k] = float(body->pose[i].position[k]);
+      for (int k = 0; k < 4; ++k) p.tool_q[i][k] = float(body->pose[i].orientation[k]);
+    }
     positions.publish();
     if (core.topology_version() == published_version) return;
     TopologySnap& t = topology.back();
@@ -391,7 +411,7 @@ struct Server::Impl {
       t.span.splits += s.splits;
       t.span.tick_last = s.tick_last;
     }
-    t.splits_total = core.counters().splits_total;
+    t.splits_total = core.body_splits();  // counted where the world steps
     // A snapshot the I/O side never took is replaced, but its splits are carried forward.
     carry = topology.publish() ? topology.back().span : FractureSpan();
     published_version = t.version;
@@ -737,9 +757,14 @@ struct Server::Impl {
       if (ramp_left > 0) --ramp_left;
       const int64_t now = cfg.device_clock ? wake : release;
       // Inputs: commands, a world rebuilt by RESET, the newest pose of each tool.
-      for (int8_t c; commands.pop(c);) core.set_paused(c == SOFTBREAK_COMMAND_T_PAUSE);
-      if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world(w));
-      if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+      for (int8_t c; commands.pop(c);) {
+        core.set_paused(c == SOFTBREAK_COMMAND_T_PAUSE);
+        body_paused.store(core.paused(), std::memory_order_relaxed);
+      }
+      if (!cfg.multirate) {  // in multirate the body thread owns the world and swaps it
+        if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world(w));
+        if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+      }
       int64_t latest_arrival = INT64_MIN;
       for (int i = 0; i < core.tool_count(); ++i) {
         if (!pose_box[i].take()) continue;
@@ -751,7 +776,19 @@ struct Server::Impl {
         if (cfg.device_clock) jitter.add(wake - p.recv_ns);
       }
       const int64_t t_in = mono_ns();
-      core.tick(now);
+      if (cfg.multirate) {
+        // The newest body step's models (older unread ones are superseded), the tick rendered
+        // from them, and the poses handed to the body thread's next step.
+        if (body_out.take()) {
+          core.land(body_out.front());
+          ++body_landed;
+        }
+        core.render_tick(now);
+        core.body_input(body_in.back());
+        body_in.publish();
+      } else {
+        core.tick(now);
+      }
       const int64_t t_step = mono_ns();
       produce_forces();
       if (cfg.device_clock)
@@ -759,14 +796,13 @@ struct Server::Impl {
       else
         wake_io();  // the forces go out now, while this thread copies for the viewer
       const int64_t tick = core.ticks() - 1;
-      if (tick % display_every == 0) {
+      if (tick % display_every == 0 && !cfg.multirate) {
         produce_display();
-        const uint64_t one = 1;
-        ssize_t r = write(view_fd, &one, sizeof one);  // non-blocking eventfd
-        (void)r;
+        wake_viewer();
       }
       if (tick % status_every == 0) produce_status(wake);
-      if (dumper && tick % dumper->every() == 0) offer_dump(tick / dumper->every());
+      if (dumper && !cfg.multirate && tick % dumper->every() == 0)
+        offer_dump(tick / dumper->every());
       if (tick % status_every == 0) {  // the status snapshot too
         if (cfg.device_clock)
           drain_outputs(mono_ns());
@@ -800,7 +836,7 @@ struct Server::Impl {
     core.stop_outputs();
     const ForceBatch last = force_batch(core.ticks());
     for (int tries = 0; !forces.push(last) && tries < 1000; ++tries) usleep(100);  // 0.1 s at most
-    if (retire_later) {
+    if (retire_later && !cfg.multirate) {  // in multirate the body thread's
       sb_world_destroy(retire_later);
       retire_later = nullptr;
     }
@@ -812,6 +848,78 @@ struct Server::Impl {
     }
     loop_done = true;
     wake_io();
+  }
+
+  void wake_viewer() {
+    const uint64_t one = 1;
+    ssize_t r = write(view_fd, &one, sizeof one);  // non-blocking eventfd
+    (void)r;
+  }
+
+  // Multirate's body thread: steps the world every body_divisor periods on absolute deadlines,
+  // each step by that many periods with the poses the tick loop handed over last, and hands
+  // back each tool's contact model; it also serves the viewer, the dumps and RESET, which need
+  // the world. At normal priority (not SCHED_FIFO): every real-time thread, the hub's and the
+  // device's included, preempts it, and a body step that runs long (a fracture) cannot make the
+  // kernel throttle the real-time threads of its CPU (sched_rt_runtime_us), the tick loop's.
+  void body_loop() {
+    prefault_stack();
+    const int64_t divisor = core.body_divisor();
+    const int64_t most = int64_t(cfg.max_body_divisor);
+    const int64_t display_body = std::max<int64_t>(1, display_every / divisor);
+    Core::BodyInput in;  // tools == 0 until the tick loop's first hand-over
+    // Time in ticks from t0: the body's steps have simulated up to `covered`; the next may
+    // start at covered + divisor.
+    const int64_t t0 = mono_ns();
+    int64_t covered = 0;
+    while (!stop.load(std::memory_order_relaxed)) {
+      const int64_t target = covered + divisor;
+      const timespec ts = to_timespec(t0 + target * period_ns);
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      const int64_t wake = mono_ns();
+      const int64_t now_tick = std::max(target, (wake - t0) / period_ns);
+      int64_t ticks = divisor;
+      if (cfg.body_catch_up) {
+        // This step covers every tick since the last one started (a long step is followed by
+        // a longer one, not by slow motion), up to max_body_divisor; beyond, time is dropped.
+        ticks = now_tick - covered;
+        if (ticks > most) {
+          body_missed += (ticks - most + divisor - 1) / divisor;
+          ticks = most;
+        }
+        covered = now_tick;
+      } else {
+        // Whole body periods already gone are skipped (and counted), not caught up in a burst.
+        const int64_t late = (now_tick - target) / divisor;
+        body_missed += late;
+        covered = target + late * divisor;
+      }
+      if (body_in.take()) in = body_in.front();
+      in.ticks = int32_t(ticks);
+      if (in.tools > 0) {
+        if (sb_world* w = fresh_world.exchange(nullptr)) retire(core.swap_world_body(w, in));
+        if (retire_later && retired.push(retire_later)) retire_later = nullptr;
+        if (!body_paused.load(std::memory_order_relaxed)) {
+          core.body_step(in, body_out.back());
+          body_out.publish();
+          ++body_steps;
+          body_ticks_total += ticks;
+          body_ticks_max = std::max(body_ticks_max, ticks);
+        }
+        if (body_steps % display_body == 0) {
+          produce_display(&in);
+          wake_viewer();
+        }
+        if (dumper && in.tick / dumper->every() != (in.tick - ticks) / dumper->every())
+          offer_dump(in.tick / dumper->every());
+      }
+      body_work.add(mono_ns() - wake);
+    }
+    if (retire_later) {
+      sb_world_destroy(retire_later);
+      retire_later = nullptr;
+    }
   }
 
   // In the tick: copy the world into a snapshot the drawing thread is not using. Skipped (and
@@ -1053,6 +1161,7 @@ bool Server::start(std::string& error) {
     if (m.cfg.deterministic) {
       m.loop_thread = std::thread([&m] { m.deterministic_loop(); });
     } else {
+      if (m.cfg.multirate) m.body_thread = std::thread([&m] { m.body_loop(); });
       m.loop_thread = std::thread([&m] { m.tick_loop(); });
       if (!m.cfg.device_clock) m.io_thread = std::thread([&m] { m.io_loop(); });
       m.view_thread = std::thread([&m] { m.view_loop(); });
@@ -1092,6 +1201,7 @@ bool Server::finished() const {
 void Server::join() {
   Impl& m = *impl_;
   if (m.loop_thread.joinable()) m.loop_thread.join();
+  if (m.body_thread.joinable()) m.body_thread.join();  // multirate: it ends when stop is set
   if (m.io_thread.joinable()) m.io_thread.join();
   if (m.view_thread.joinable()) m.view_thread.join();
   if (m.dump_thread.joinable()) {
@@ -1132,11 +1242,11 @@ std::string Server::summary_json() const {
       "\"missed_fraction\":%.6f,\"pose_steps\":%lld,\"clock_steps\":%lld,"
       "\"passivity_energy\":%.9g,\"passivity_corrections\":%lld,",
       m.scene.name.c_str(), m.cfg.deterministic ? "deterministic" : "realtime",
-      m.cfg.device_clock ? "device" : "fixed", m.url.c_str(), m.cfg.rate_hz, seconds,
-      (long long)ticks, (long long)m.missed, ticks > 0 ? double(m.missed) / double(ticks) : 0.0,
-      (long long)m.pose_steps, (long long)m.clock_steps, m.core.passivity_energy(0),
-      (long long)c.passivity_corrections);
-  char tail[1536];
+      m.cfg.device_clock ? "device" : (m.cfg.multirate ? "multirate" : "fixed"), m.url.c_str(),
+      m.cfg.rate_hz, seconds, (long long)ticks, (long long)m.missed,
+      ticks > 0 ? double(m.missed) / double(ticks) : 0.0, (long long)m.pose_steps,
+      (long long)m.clock_steps, m.core.passivity_energy(0), (long long)c.passivity_corrections);
+  char tail[2048];
   std::snprintf(
       tail, sizeof tail,
       "\"poses_received\":%lld,\"poses_applied\":%lld,\"poses_superseded\":%lld,"
@@ -1145,6 +1255,8 @@ std::string Server::summary_json() const {
       "d,"
       "\"unstable_steps\":%lld,\"watchdog_trips\":%lld,\"reconnects\":%lld,\"reconnect_gap_ms\":%."
       "3f,"
+      "\"body_divisor\":%lld,\"body_steps\":%lld,\"body_missed\":%lld,\"body_landed\":%lld,"
+      "\"body_catch_up\":%s,\"body_ticks_mean\":%.3f,\"body_ticks_max\":%lld,"
       "\"phase_shift_us\":%.1f,\"realtime_priority\":%s,\"memory_locked\":%s,"
       "\"dump_frames\":%lld,\"dump_skipped\":%lld}",
       (long long)m.poses_received.load(), (long long)c.applied, (long long)m.superseded.load(),
@@ -1152,13 +1264,17 @@ std::string Server::summary_json() const {
       (long long)m.dropped_offline, (long long)m.forces_dropped.load(),
       (long long)m.view_dropped.load(), (long long)c.splits_total, fragments, m.core.node_count(),
       (long long)c.unstable, (long long)c.watchdog_trips, (long long)m.link->reconnects(),
-      double(m.link->reconnect_gap_ns()) * 1e-6, double(m.phase_shift_ns) * 1e-3,
+      double(m.link->reconnect_gap_ns()) * 1e-6, (long long)m.core.body_divisor(),
+      (long long)m.body_steps, (long long)m.body_missed, (long long)m.body_landed,
+      m.cfg.body_catch_up ? "true" : "false",
+      m.body_steps > 0 ? double(m.body_ticks_total) / double(m.body_steps) : 0.0,
+      (long long)m.body_ticks_max, double(m.phase_shift_ns) * 1e-3,
       m.rt_priority.load() ? "true" : "false", m.memory_locked.load() ? "true" : "false",
       (long long)m.dumps_written.load(), (long long)m.dumps_skipped.load());
   return std::string(head) + "\"jitter_us\":" + q(m.jitter) + ",\"tick_us\":" + q(m.work) +
-         ",\"step_us\":" + q(m.step) + ",\"mailbox_us\":" + q(m.mailbox) +
-         ",\"pose_age_us\":" + q(m.pose_age) + ",\"pose_to_publish_us\":" + q(m.pose_to_publish) +
-         "," + tail;
+         ",\"step_us\":" + q(m.step) + ",\"body_step_us\":" + q(m.body_work) +
+         ",\"mailbox_us\":" + q(m.mailbox) + ",\"pose_age_us\":" + q(m.pose_age) +
+         ",\"pose_to_publish_us\":" + q(m.pose_to_publish) + "," + tail;
 }
 
 int run_realtime(const Scene& scene, const Options& options) {
@@ -1166,6 +1282,7 @@ int run_realtime(const Scene& scene, const Options& options) {
   cfg.rate_hz = options.rate_hz;
   cfg.deterministic = options.deterministic;
   cfg.device_clock = options.device_clock;
+  cfg.multirate = options.multirate;
   std::string error;
   if (cfg.deterministic && cfg.device_clock) {
     std::fprintf(stderr,
@@ -1176,6 +1293,9 @@ int run_realtime(const Scene& scene, const Options& options) {
     std::fprintf(stderr, "softbreak-server: %s\n", error.c_str());
     return 2;
   }
+  if (options.multirate) cfg.multirate = true;  // the flags win over the scene's keys
+  if (options.body_divisor > 0) cfg.body_divisor = options.body_divisor;
+  if (options.body_catch_up) cfg.body_catch_up = true;
   std::string url = options.lcm_url;
   if (url.empty() && std::getenv("LCM_DEFAULT_URL")) url = std::getenv("LCM_DEFAULT_URL");
   if (url.empty()) {
@@ -1201,8 +1321,9 @@ int run_realtime(const Scene& scene, const Options& options) {
                "softbreak-server: scene %s, %zu tool(s), %s at %g Hz (world dt %g s, the scene's "
                "%g s replaced; %d substep(s)), LCM %s\n",
                scene.name.c_str(), scene.tools.size(),
-               cfg.deterministic  ? "one step per pose"
+               cfg.deterministic  ? "one tick per pose"
                : cfg.device_clock ? "device-clocked steps (clock fallback)"
+               : cfg.multirate    ? "multirate (body steps on their own thread)"
                                   : "fixed rate",
                cfg.rate_hz, 1.0 / cfg.rate_hz, scene.world.dt, scene.world.substeps, url.c_str());
   while (!server.finished()) {
