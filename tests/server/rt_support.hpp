@@ -558,6 +558,22 @@ inline double peak_and_min_after(const std::vector<Force>& f, double* min_after,
   return peak;
 }
 
+// Whether the force grows as a press goes in: the mean magnitude over 21 forces around 1/8 of
+// the way to the peak below the mean around 1/4. Means rather than two single forces, because
+// one force can be from a tick that missed its pose on shared cores (a single-force check failed
+// about once in ten runs).
+inline bool force_grows(const std::vector<Force>& f, size_t at_peak) {
+  if (at_peak < 160 || f.size() <= at_peak) return false;
+  auto mean_around = [&](size_t at) {
+    double sum = 0;
+    for (size_t i = at - 10; i <= at + 10; ++i) sum += f[i].magnitude();
+    return sum / 21;
+  };
+  const double m8 = mean_around(at_peak / 8), m4 = mean_around(at_peak / 4);
+  std::printf("force %.3f N around 1/8 of the way to the peak, %.3f N around 1/4\n", m8, m4);
+  return m8 < m4;
+}
+
 // softbreak-server as a process on a scene file and an LCM URL.
 struct ServerProc {
   Proc proc;

@@ -144,7 +144,7 @@ static void test_memq_realtime_press_breaks(void**) {
   assert_true(double(f.size()) > 0.7 * double(sent));  // a force for (nearly) every pose
   // The force grows as the sphere presses in. (Not up to the peak: the block gives way once
   // near a third of the way, 1.7 -> 1.3 N, before the deeper press reaches the peak.)
-  assert_true(f[at_peak / 8].magnitude() < f[at_peak / 4].magnitude());
+  assert_true(rtt::force_grows(f, at_peak));
   assert_true(peak > 1.0);
   assert_true(after < 0.8 * peak);
   assert_true(c.fracture_splits() > 0);
@@ -176,7 +176,7 @@ static void multirate_press(bool catch_up) {
               f.size(), peak, at_peak, after, (long long)c.fracture_splits());
   assert_true(double(f.size()) > 0.7 * double(sent));
   for (size_t i = 1; i < f.size(); ++i) assert_true(f[i].pose_seq >= f[i - 1].pose_seq);
-  assert_true(f[at_peak / 8].magnitude() < f[at_peak / 4].magnitude());
+  assert_true(rtt::force_grows(f, at_peak));
   assert_true(peak > 1.0);
   assert_true(after < 0.8 * peak);
   assert_true(rtt::wait_for([&] { return c.status().splits > 0 && c.topologies() > 1; }, 2));

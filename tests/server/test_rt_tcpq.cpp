@@ -62,7 +62,7 @@ void press_and_sigterm(const char* clock) {
   assert_true(double(f.size()) > 0.7 * double(sent));  // a force for (nearly) every pose
   // The force grows as the sphere presses in (not up to the peak: the block gives way once on
   // the way there, as in test_rt_memq's real-time press).
-  assert_true(f[at_peak / 8].magnitude() < f[at_peak / 4].magnitude());
+  assert_true(rtt::force_grows(f, at_peak));
   assert_true(peak > 1.0 && after < 0.8 * peak);
   assert_true(c.fracture_splits() > 0);
   assert_true(c.topologies() >= 2 && c.last_topology_cracks() > 0);
