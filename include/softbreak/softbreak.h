@@ -229,11 +229,12 @@ SB_API sb_status sb_world_anchor_node(sb_world* world, int32_t node, int32_t anc
 
 /* Puts to sleep at once every awake, free node that is at rest: slower than sleep_speed, with a
  * spring force (and gravity) that could not speed it past sleep_speed within sleep_time, and
- * farther than sleep_margin from every tool; the rest wait for sleep_time of quiet as usual. A
- * body built at rest then costs nothing until it is touched, from its first step on (without
- * it, every node is integrated for the first sleep_time). *out_count (may be NULL) receives how
- * many nodes fell asleep. Sleeping must be on (sleep_speed > 0) and the world must have a body.
- * (never allocates) */
+ * farther from every tool's centre than the tool's bounding radius plus sleep_margin (2 median
+ * rest edges when 0) plus its last motion; the rest wait for sleep_time of quiet as usual. A body
+ * built at rest then costs nothing until it is touched, from its first step on (without it,
+ * every node is integrated for the first sleep_time). Sleeping, if it was suspended for not
+ * paying, is engaged again. *out_count (may be NULL) receives how many nodes fell asleep.
+ * Sleeping must be on (sleep_speed > 0) and the world must have a body. (never allocates) */
 SB_API sb_status sb_world_sleep_resting(sb_world* world, int32_t* out_count);
 
 /* Fixes every node whose current position lies in the box [lo, hi]; *out_count (may be NULL)

@@ -193,7 +193,7 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
         for (int d = 0; d < 3; ++d) x1[3 * node + d] += depth * nd[d];
         stop_normal_velocity(v1 + 3 * node, nd, tool.vt);
         bool listed = false;
-        for (int32_t j = first; j < count && !listed; ++j) listed = held[j] == node;
+        for (int32_t h = first; h < count && !listed; ++h) listed = held[h] == node;
         if (!listed && count < capacity) {
           held[count] = node;
           for (int d = 0; d < 3; ++d) normals[3 * count + d] = nd[d];

@@ -12,6 +12,10 @@ namespace sb {
 
 void sleep_wake_all(sb_world* w) {
   for (int32_t i = 0; i < w->topo.node_count; ++i) node_wake(w, i);
+  // Sleeping starts over, engaged, its holds counted in steps of the (maybe new) dt.
+  w->sleep_suspended = false;
+  w->sleep_mode_steps = 0;
+  w->sleep_hold = 0;
   // A state set through the C API is in the current buffer only; the pass over the awake set
   // never writes an anchored node, so both buffers must hold it (held still).
   const bool sleeping = w->def.sleep_speed > 0;
@@ -170,15 +174,38 @@ void gather_lists(sb_world* w) {
   w->woken_since_gather = 0;
 }
 
-// Node b woke since the lists were gathered: its springs and tets that are not listed yet are
-// appended, so the lists serve on (no gathering again over the awake set for a wake). Listed
-// already: a spring with an end that was awake at the gathering or woken since (state 1) or a
-// border sleeper (2, all of whose springs are listed); a tet with a corner in state 1. So b's
-// springs to nodes in state 0 or 3 and its tets without a corner in state 1 are appended, each
-// once (b is state 1 from then on), and the nodes they reach are zeroed from then on
-// (touched_list). Its sleeping neighbours then have a partial force until the next gathering;
-// one that a moving neighbour could push is judged by its whole spring force anyway
-// (sleep_stage), and the woken ones count toward the batch that gathers again.
+// Appends the springs of node o that are not listed yet: those to nodes in state 0 or 3 (a
+// spring with an end in state 1, awake at the gathering or woken since, or 2, a border sleeper
+// all of whose springs are listed, is listed already); the nodes they reach are zeroed from then
+// on (touched_list).
+void append_springs(sb_world* w, int32_t o) {
+  const Topology& t = w->topo;
+  uint8_t* state = w->gather_state.data();
+  int32_t n = w->active_count, nt = w->touched_count;
+  if (state[o] == 0) state[o] = 3, w->touched_list[size_t(nt++)] = o;
+  for (int32_t e = t.node_first_end[size_t(o)]; e >= 0; e = t.end_next[size_t(e)]) {
+    const int32_t p = other_end(t, e);
+    if (state[p] == 1 || state[p] == 2) continue;
+    const int32_t s = e >> 1;
+    w->active_ids[size_t(n)] = s;
+    w->active_ends[size_t(2 * n)] = t.spring_nodes[size_t(2 * s)];
+    w->active_ends[size_t(2 * n + 1)] = t.spring_nodes[size_t(2 * s + 1)];
+    w->active_rest[size_t(n)] = t.spring_rest[size_t(s)];
+    w->active_k[size_t(n)] = t.spring_k[size_t(s)];
+    ++n;
+    if (state[p] == 0) state[p] = 3, w->touched_list[size_t(nt++)] = p;
+  }
+  w->active_count = n;
+  w->touched_count = nt;
+}
+
+// Node b woke since the lists were gathered: what the lists would hold had it been awake then
+// is appended, so they serve on without gathering again over the awake set. b's springs not
+// listed yet (append_springs) and its tets without a corner in state 1 are appended, b counts as
+// awake (state 1), and its sleeping neighbours that were not border sleepers become ones: all
+// their springs listed (state 2) and in border_list, so that their force is whole and can wake
+// them, as after a gathering. Each spring, tet and border sleeper is listed once. Woken nodes
+// count toward the batch that gathers again (tidier lists, no stale sleepers).
 void lists_take_woken(sb_world* w, int32_t b) {
   uint8_t* state = w->gather_state.data();
   if (state[b] == 1) {
@@ -187,22 +214,7 @@ void lists_take_woken(sb_world* w, int32_t b) {
     return;
   }
   const Topology& t = w->topo;
-  int32_t n = w->active_count, nt = w->touched_count;
-  if (state[b] != 2) {
-    if (state[b] == 0) w->touched_list[size_t(nt++)] = b;
-    for (int32_t e = t.node_first_end[size_t(b)]; e >= 0; e = t.end_next[size_t(e)]) {
-      const int32_t o = other_end(t, e);
-      if (state[o] == 1 || state[o] == 2) continue;
-      const int32_t s = e >> 1;
-      w->active_ids[size_t(n)] = s;
-      w->active_ends[size_t(2 * n)] = t.spring_nodes[size_t(2 * s)];
-      w->active_ends[size_t(2 * n + 1)] = t.spring_nodes[size_t(2 * s + 1)];
-      w->active_rest[size_t(n)] = t.spring_rest[size_t(s)];
-      w->active_k[size_t(n)] = t.spring_k[size_t(s)];
-      ++n;
-      if (state[o] == 0) state[o] = 3, w->touched_list[size_t(nt++)] = o;
-    }
-  }
+  if (state[b] != 2) append_springs(w, b);
   int32_t m = w->active_tet_count;
   for (int32_t c = t.node_first_corner[size_t(b)]; c >= 0; c = t.corner_next[size_t(c)]) {
     const int32_t* tn = &t.tet_nodes[size_t(4 * (c >> 2))];
@@ -210,10 +222,15 @@ void lists_take_woken(sb_world* w, int32_t b) {
     for (int q = 0; q < 4; ++q) w->active_tet_nodes[size_t(4 * m + q)] = tn[q];
     w->active_tet_ids[size_t(m++)] = c >> 2;
   }
-  w->active_count = n;
-  w->touched_count = nt;
   w->active_tet_count = m;
   state[b] = 1;
+  for (int32_t e = t.node_first_end[size_t(b)]; e >= 0; e = t.end_next[size_t(e)]) {
+    const int32_t o = other_end(t, e);
+    if (!w->asleep[size_t(o)] || state[o] == 1 || state[o] == 2) continue;
+    append_springs(w, o);
+    state[o] = 2;
+    w->border_list[size_t(w->border_count++)] = o;
+  }
   ++w->woken_since_gather;
 }
 
@@ -241,9 +258,12 @@ void sleep_gather_awake(sb_world* w) {
     }
     w->listed_values_stale = false;
   }
-  // Every step: zero forces wherever the pass adds them (every corner of a listed tet is an end
-  // of a listed spring). Fracture reads the force at both ends of a spring it splits, so the
-  // touched sleepers are zeroed too.
+}
+
+void sleep_zero_forces(sb_world* w) {
+  // Wherever the pass adds force (every corner of a listed tet is an end of a listed spring).
+  // Fracture reads the force at both ends of a spring it splits, so the touched sleepers are
+  // zeroed too.
   double* f = w->f.data();
   for (int32_t j = 0; j < w->touched_count; ++j) {
     double* fi = f + 3 * w->touched_list[size_t(j)];
@@ -446,7 +466,9 @@ void sleep_stage(sb_world* w) {
     node_wake(w, i);
     if (lists_serve) lists_take_woken(w, i);
   };
-  for (int32_t j = 0; j < w->border_count; ++j) {
+  // (those a wake below makes border sleepers have their whole force from the next pass on)
+  const int32_t borders = w->border_count;
+  for (int32_t j = 0; j < borders; ++j) {
     const int32_t b = w->border_list[size_t(j)];
     if (w->asleep[size_t(b)] && speed_gain2(b) >= thr2) wake(b);
   }

@@ -20,7 +20,7 @@ void sleep_stage(sb_world* w);
 // for sleep_time; holds start at twice sleep_time and double while suspensions follow each
 // other, up to kSleepMaxHold times.
 constexpr double kSleepSuspendSpringShare = 0.75;
-constexpr double kSleepEngageShare = 0.5;
+constexpr double kSleepEngageShare = 0.75;
 constexpr int64_t kSleepMaxHold = 64;
 constexpr int32_t kMaxToolsNear = 16;  // tools whose reach is computed once a stage
 
@@ -44,11 +44,14 @@ double sleep_awake_pass_share(double share);
 
 // The force pass's lists for the awake set, into the world's active_* arrays: every spring
 // with an awake end, every spring of a border sleeper (asleep next to an awake node, found
-// here: border_list), every tet with an awake corner; zeroes the forces those add to.
+// here: border_list), every tet with an awake corner.
 // O(degree of the awake and border nodes), nothing over the mesh.
-// The lists are kept while neither the awake set nor the topology changes (then each step
-// re-reads rest lengths and k by index and zeroes the forces of the listed nodes).
+// The lists are kept while the topology does not change (woken nodes are appended); rest
+// lengths and k are copied again when they changed.
 void sleep_gather_awake(sb_world* w);
+// Zeroes the forces the awake pass's lists add to: before each force pass over them (each
+// substep's).
+void sleep_zero_forces(sb_world* w);
 // Another pass wrote the world's active_* arrays: the next awake pass gathers again.
 void sleep_forget_lists(sb_world* w);
 // The border sleepers alone (for a step that ran the pass over every node).

@@ -72,8 +72,10 @@ bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
   double* spring_scratch = w->scratch.take<double>(3 * size_t(topo.spring_capacity));
   double* tet_scratch = w->scratch.take<double>(size_t(topo.tet_count));
   if (!spring_scratch || !tet_scratch) return false;
-  // (the pass over the awake set zeroed what it adds to when it gathered its lists)
-  if (!w->awake_pass) std::memset(w->f.data(), 0, sizeof(double) * size_t(3 * topo.node_count));
+  if (w->awake_pass)
+    sleep_zero_forces(w);  // what its lists add to
+  else
+    std::memset(w->f.data(), 0, sizeof(double) * size_t(3 * topo.node_count));
   // With sleeping nodes, springs between two of them are skipped (their force moves nothing).
   SpringView springs = w->active_count >= 0 ? SpringView{w->active_count, w->active_ends.data(),
                                                          w->active_rest.data(), w->active_k.data()}

@@ -223,35 +223,68 @@ void bench_split_sleeping(FILE* csv) {
 }
 
 // Cost per step against the share of nodes awake: the paper block and the 40x40x20 press with
-// sleep_speed from 0 (all awake) up, each with the step over the awake set (share 1) and over
-// every node (share 0), medians over repeats.
+// sleep_speed from 1e-5 up, each with the step over the awake set (share 1) and over every node
+// (share 0). Each configuration's world is stepped alternately with the same scene with sleeping
+// off, so that the ratio of their medians is a same-run comparison (the machines are shared and
+// a burst of load moves both); medians over repeats.
 void bench_awake_sweep(FILE* csv, int repeats) {
-  std::printf("\n%-24s %10s %10s %10s %10s\n", "scene", "sleep", "pass", "awake", "us/step");
-  std::fprintf(csv, "scene,sleep_speed,pass,awake_fraction,us_per_step_median\n");
+  std::printf("\n%-24s %10s %10s %10s %10s %10s %8s\n", "scene", "sleep", "pass", "awake",
+              "us/step", "off us", "ratio");
+  std::fprintf(csv,
+               "scene,sleep_speed,pass,awake_fraction,us_per_step_median,off_us_per_step_median,"
+               "ratio_to_off\n");
   const double before = sb::sleep_awake_pass_share(-1);
   for (int big = 0; big < 2; ++big) {
-    for (double sleep : {0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}) {
-      for (int pass = 0; pass < (sleep > 0 ? 2 : 1); ++pass) {
-        sb::sleep_awake_pass_share(pass == 0 ? 1.0 : 0.0);
-        const Case c = big ? Case{"40x40x20 press",          40,    40,    20, true, true,
-                                  SB_INTEGRATOR_EXPONENTIAL, sleep, false, 200}
-                           : Case{"paper 10x10x5 sphere",    10,   10, 5, true, true,
-                                  SB_INTEGRATOR_EXPONENTIAL, sleep};
-        std::vector<double> per_step, awake;
+    for (double sleep : {1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}) {
+      for (int pass = 0; pass < 2; ++pass) {
+        auto scene = [&](double s) {
+          return big ? Case{"40x40x20 press",          40, 40,    20, true, true,
+                            SB_INTEGRATOR_EXPONENTIAL, s,  false, 200}
+                     : Case{"paper 10x10x5 sphere",    10, 10, 5, true, true,
+                            SB_INTEGRATOR_EXPONENTIAL, s};
+        };
+        const Case c = scene(sleep), off = scene(0);
+        std::vector<double> per_step, per_step_off, ratio, awake;
         for (int r = 0; r < repeats; ++r) {
-          int32_t tool;
+          sb::sleep_awake_pass_share(pass == 0 ? 1.0 : 0.0);
+          int32_t tool, tool_off;
           sb_world* w = make_world(c, &tool);
+          sb_world* w_off = make_world(off, &tool_off);
           const int steps = big ? 100 : 1000;
-          std::vector<double> t;
-          awake.push_back(time_steps(w, steps, t));
+          std::vector<double> t, t_off;
+          double asleep = 0;
+          int sampled = 0;
+          sb_counts cn;
+          check(sb_world_get_counts(w, &cn));
+          for (int k = 0; k < steps; ++k) {
+            auto a = Clock::now();
+            check(sb_world_step(w_off, 1));
+            auto b = Clock::now();
+            check(sb_world_step(w, 1));
+            auto e = Clock::now();
+            // The awake share every 10 steps; the pair after it is not timed (the statistics
+            // pass over the whole body leaves the caches unlike a step does).
+            if (k % 10 == 1) continue;
+            t_off.push_back(std::chrono::duration<double, std::micro>(b - a).count());
+            t.push_back(std::chrono::duration<double, std::micro>(e - b).count());
+            if (k % 10 == 0) {
+              sb_stats st;
+              check(sb_world_get_stats(w, &st));
+              asleep += st.sleeping_nodes, ++sampled;
+            }
+          }
+          awake.push_back(1.0 - asleep / sampled / cn.nodes);
           per_step.push_back(median(t));
+          per_step_off.push_back(median(t_off));
+          ratio.push_back(median(t) / median(t_off));
           sb_world_destroy(w);
+          sb_world_destroy(w_off);
         }
-        const char* name = sleep == 0 ? "off" : pass == 0 ? "awake set" : "every node";
-        std::printf("%-24s %10g %10s %10.4f %10.2f\n", c.name.c_str(), sleep, name, median(awake),
-                    median(per_step));
-        std::fprintf(csv, "\"%s\",%g,%s,%.5f,%.3f\n", c.name.c_str(), sleep, name, median(awake),
-                     median(per_step));
+        const char* name = pass == 0 ? "awake set" : "every node";
+        std::printf("%-24s %10g %10s %10.4f %10.2f %10.2f %8.3f\n", c.name.c_str(), sleep, name,
+                    median(awake), median(per_step), median(per_step_off), median(ratio));
+        std::fprintf(csv, "\"%s\",%g,%s,%.5f,%.3f,%.3f,%.4f\n", c.name.c_str(), sleep, name,
+                     median(awake), median(per_step), median(per_step_off), median(ratio));
       }
     }
   }

@@ -359,27 +359,28 @@ if os.path.exists(os.path.join(RESULTS, "bench_step_awake.csv")):
         axes = [axes]
     for ax, scene in zip(axes, scenes):
         rows = [r for r in sweep if r["scene"] == scene]
-        off = [num(r["us_per_step_median"]) for r in rows if r["pass"] == "off"]
+        offs = [num(r["off_us_per_step_median"]) for r in rows]
         for name, label, style in (("awake set", "sleeping, step over the awake set",
                                     dict(color="tab:purple", marker="o")),
                                    ("every node", "sleeping, step over every node",
                                     dict(color="tab:gray", marker="s", linestyle="--"))):
-            pts = sorted((num(r["awake_fraction"]), num(r["us_per_step_median"]))
+            pts = sorted((num(r["awake_fraction"]), num(r["ratio_to_off"]))
                          for r in rows if r["pass"] == name)
             ax.plot([p[0] for p in pts], [p[1] for p in pts], label=label, **style)
-        if off:
-            ax.axhline(off[0], color="black", linewidth=1, label="sleeping off (all awake): %.0f us" % off[0])
-            ax.plot([1.0], [off[0]], "k*", markersize=10)
+        offs.sort()
+        ax.axhline(1.0, color="black", linewidth=1,
+                   label="sleeping off, stepped alternately (median %.0f us)" % offs[len(offs) // 2])
         ax.set_xlim(right=1.15)
         ax.axvline(0.9, color="tab:red", linewidth=0.8, linestyle=":", label="switch to every node (90 % awake)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("share of nodes awake (mean over the measured steps)")
-        ax.set_ylabel("us per step (median)")
+        ax.set_ylabel("us per step / us per step with sleeping off (same run)")
         ax.set_title(scene)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Chart 7: cost per step against the awake share (sleep_speed from 1e-5 to 3e-2)")
+    fig.suptitle("Chart 7: cost per step against the awake share, relative to sleeping off "
+                 "(sleep_speed from 1e-5 to 3e-2)")
     fig.tight_layout()
     fig.savefig(os.path.join(RESULTS, "chart7_awake_fraction.png"), dpi=110)
     plt.close(fig)

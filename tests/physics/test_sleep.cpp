@@ -53,10 +53,17 @@ static void test_resting_block_sleeps(void**) {
 }
 
 // A tool coming near wakes the nodes around it, and they press back on it as without sleeping.
-static void test_tool_wakes_and_force_matches(void**) {
+// With two substeps too (each substep's force pass over the awake set starts from zero force).
+static void tool_wakes_and_force_matches(int32_t substeps) {
   double force[2];
   for (int run = 0; run < 2; ++run) {
     sb_world* w = resting_block(run ? 1e-4 : 0);
+    if (substeps > 1) {
+      sb_world_def def;
+      SB_CHECK(sb_world_get_def(w, &def));
+      def.substeps = substeps;
+      SB_CHECK(sb_world_set_def(w, &def));
+    }
     SB_CHECK(sb_world_step(w, 20));
     sb_tool_def t = sb_default_tool_def();
     t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.09;
@@ -81,9 +88,50 @@ static void test_tool_wakes_and_force_matches(void**) {
     force[run] = f[2];
     sb_world_destroy(w);
   }
-  std::printf("held force: awake %.5f N, with sleeping %.5f N\n", force[0], force[1]);
+  std::printf("held force, %d substep(s): awake %.5f N, with sleeping %.5f N\n", substeps, force[0],
+              force[1]);
   assert_true(force[0] > 0.1);
   assert_true(std::fabs(force[1] - force[0]) < 0.05 * force[0]);
+}
+
+static void test_tool_wakes_and_force_matches(void**) {
+  tool_wakes_and_force_matches(1);
+  tool_wakes_and_force_matches(2);
+}
+
+// The pass over the awake set with every node awake is the pass over every node up to the order
+// of the sums, substeps included (each substep's force pass starts from zero force): a press with
+// two substeps, sleeping on at a speed nothing falls below, the awake pass forced, ends where
+// the same press with sleeping off ends, within rounding (18 steps: before the first judgement
+// of whether sleeping pays, at twice sleep_time, would suspend it).
+static void test_awake_pass_matches_with_substeps(void**) {
+  std::vector<double> x[2];
+  const double before = sb::sleep_awake_pass_share(1.0);
+  for (int run = 0; run < 2; ++run) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture = 0;
+    def.substeps = 2;
+    def.sleep_speed = run ? 1e-12 : 0;
+    sb_world* w = sbt::paper_world(def);
+    sb_tool_def t = sb_default_tool_def();
+    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
+    int32_t id;
+    SB_CHECK(sb_tool_create(w, &t, &id));
+    for (int k = 1; k <= 18; ++k) {
+      sb_pose p = t.pose;
+      p.position[2] = 0.062 - 0.0002 * k;
+      SB_CHECK(sb_tool_set_pose(w, id, &p));
+      SB_CHECK(sb_world_step(w, 1));
+      if (run) assert_true(w->awake_pass && w->sleeping == 0);
+    }
+    x[run].assign(w->pos(), w->pos() + 3 * w->topo.node_count);
+    sb_world_destroy(w);
+  }
+  sb::sleep_awake_pass_share(before);
+  double worst = 0;
+  for (size_t i = 0; i < x[0].size(); ++i) worst = std::max(worst, std::fabs(x[1][i] - x[0][i]));
+  std::printf("awake pass against every node, 2 substeps: largest difference %.3e m\n", worst);
+  assert_true(worst < 1e-12);
 }
 
 // The same with a thin blade (contact by tet push-out, which walks the awake nodes' tets with
@@ -623,6 +671,7 @@ int main(void) {
       cmocka_unit_test(test_sleep_off_by_default),
       cmocka_unit_test(test_resting_block_sleeps),
       cmocka_unit_test(test_tool_wakes_and_force_matches),
+      cmocka_unit_test(test_awake_pass_matches_with_substeps),
       cmocka_unit_test(test_blade_force_matches),
       cmocka_unit_test(test_state_change_wakes_all),
       cmocka_unit_test(test_sleep_independent_of_dt),
