@@ -387,6 +387,38 @@ double sleep_margin_of(const sb_world* w) {
 
 }  // namespace
 
+namespace {
+
+// The share of the springs the awake pass's lists would hold were the nodes quiet for
+// quiet_steps asleep: those with an end that stays awake or is a sleeper next to one (a border
+// sleeper keeps all its springs). O(springs), once a suspension's hold.
+double predicted_list_share(sb_world* w, int32_t quiet_steps) {
+  const Topology& t = w->topo;
+  const uint32_t mark = next_mark(w);  // mark: stays awake; mark + 1: a border sleeper then
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    const int32_t i = w->awake[size_t(j)];
+    if (w->quiet[size_t(i)] < quiet_steps) w->visit[size_t(i)] = mark;
+  }
+  for (int32_t j = 0; j < w->awake_count; ++j) {
+    const int32_t a = w->awake[size_t(j)];
+    if (w->visit[size_t(a)] != mark) continue;
+    for (int32_t e = t.node_first_end[size_t(a)]; e >= 0; e = t.end_next[size_t(e)]) {
+      const int32_t o = other_end(t, e);
+      if (w->awake_slot[size_t(o)] >= 0 && w->visit[size_t(o)] != mark)
+        w->visit[size_t(o)] = mark + 1;
+    }
+  }
+  int32_t listed = 0;
+  for (int32_t s = 0; s < t.spring_count; ++s) {
+    const uint32_t va = w->visit[size_t(t.spring_nodes[size_t(2 * s)])];
+    const uint32_t vb = w->visit[size_t(t.spring_nodes[size_t(2 * s + 1)])];
+    listed += va == mark || vb == mark || va == mark + 1 || vb == mark + 1;
+  }
+  return t.spring_count > 0 ? double(listed) / double(t.spring_count) : 0;
+}
+
+}  // namespace
+
 int32_t sleep_resting_nodes(sb_world* w) {
   const double thr2 = w->def.sleep_speed * w->def.sleep_speed;
   const NearTools near_tool(w, sleep_margin_of(w));
@@ -437,16 +469,14 @@ void sleep_stage(sb_world* w) {
   if (w->sleep_suspended) {
     const int64_t count_from = hold - quiet_steps;
     if (w->sleep_mode_steps < count_from) return;
-    int32_t ready = 0;
     for (int32_t j = 0; j < w->awake_count; ++j) {
       const int32_t i = w->awake[size_t(j)];
       int32_t& q = w->quiet[size_t(i)];
       if (w->sleep_mode_steps == count_from) q = 0;
       q = quiet_now(i) ? std::min(q + 1, quiet_steps) : 0;
-      ready += q >= quiet_steps;
     }
     if (w->sleep_mode_steps < hold) return;
-    if (double(ready) >= kSleepEngageShare * double(w->awake_count)) {
+    if (predicted_list_share(w, quiet_steps) <= kSleepEngageSpringShare) {
       w->sleep_suspended = false;  // the ready nodes fall asleep at the next stage
     } else {
       w->sleep_hold = std::min(2 * hold, max_hold);

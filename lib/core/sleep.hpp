@@ -12,15 +12,16 @@ namespace sb {
 void sleep_stage(sb_world* w);
 
 // Sleeping pays only where the force pass's lists leave out a good part of the springs: on the
-// paper block at sleep_speed 1e-5 they held 85 % of them (a small body's awake region and its
-// border sleepers cover most of it) and the step cost 1.6x the step without sleeping, the lists
-// and the judging costing more than the sleepers saved. Past kSleepSuspendSpringShare (or when
-// the step ran over every node) sleeping is suspended for a hold (every node awake, nothing
-// judged per node) and engages again when kSleepEngageShare of the awake nodes have been quiet
-// for sleep_time; holds start at twice sleep_time and double while suspensions follow each
-// other, up to kSleepMaxHold times.
-constexpr double kSleepSuspendSpringShare = 0.75;
-constexpr double kSleepEngageShare = 0.75;
+// paper block at sleep_speed 1e-5 they held 90 % of them (a small body's awake region and its
+// border sleepers cover most of it) and the step cost 1.6x the step without sleeping (1.3x at
+// 3e-5, 80 to 90 %), the lists and the judging costing more than the sleepers saved; at 60 to
+// 70 % (1e-4) it cost 0.78x. Past kSleepSuspendSpringShare (or past kAwakePassShare awake)
+// sleeping is suspended for a hold (every node awake, nothing judged per node) and engages
+// again when the lists that the nodes quiet for sleep_time would leave, counted at the hold's
+// end, hold at most kSleepEngageSpringShare of the springs; holds start at twice sleep_time and
+// double while suspensions follow each other, up to kSleepMaxHold times.
+constexpr double kSleepSuspendSpringShare = 0.8;
+constexpr double kSleepEngageSpringShare = 0.7;
 constexpr int64_t kSleepMaxHold = 64;
 constexpr int32_t kMaxToolsNear = 16;  // tools whose reach is computed once a stage
 

@@ -10,8 +10,8 @@
 #define EXPECTED_SPLITS 521
 /* The same scene with sleeping on (sleep_speed 1e-3: the step over the awake set, nodes falling
  * asleep and waking, then sleeping suspended when it no longer pays). */
-#define EXPECTED_HASH_SLEEPING UINT64_C(0x87383b1323cf378a)
-#define EXPECTED_SPLITS_SLEEPING 490
+#define EXPECTED_HASH_SLEEPING UINT64_C(0x1fadd4967a687848)
+#define EXPECTED_SPLITS_SLEEPING 551
 
 #include <inttypes.h>
 #include <stdarg.h>
