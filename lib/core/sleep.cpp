@@ -77,10 +77,9 @@ double sleep_awake_pass_share(double share) {
 
 bool sleep_use_awake_pass(const sb_world* w) {
   // Past that share of awake nodes the lists save too little: the pass over every spring and
-  // tet is used (the implicit integrator's solve always runs over every node).
+  // tet is used.
   const double share = g_awake_pass_share.load(std::memory_order_relaxed);
   return w->def.sleep_speed > 0 && !w->sleep_suspended &&
-         w->def.integrator != SB_INTEGRATOR_IMPLICIT_EULER &&
          (share >= 1 || double(w->awake_count) < share * double(w->topo.node_count));
 }
 

@@ -113,15 +113,25 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
     const ScratchScope scope(w->scratch);
     const size_t n3 = 3 * size_t(topo.node_capacity);
     double* jacobian = w->scratch.take<double>(6 * size_t(topo.spring_capacity));
-    double* cg[5];
+    double* cg[6];
     for (double*& c : cg) c = w->scratch.take<double>(n3);
     for (double* c : cg)
       if (!c) return false;
     if (!jacobian) return false;
     ImplicitSolve solve;
-    *sums = integrate_implicit(topo, h, w->mass.data(), w->damping.data(), w->fixed.data(),
-                               w->def.gravity, x0, v0, w->f.data(), x1, v1, jacobian, cg,
-                               w->def.cg_max_iterations, w->def.cg_tolerance, &solve);
+    if (w->awake_pass) {
+      // over the awake nodes and the listed springs (sleepers and anchors held still)
+      const SpringView springs{w->active_count, w->active_ends.data(), w->active_rest.data(),
+                               w->active_k.data()};
+      *sums = integrate_implicit_list(
+          springs, w->awake.data(), w->awake_count, w->awake_slot.data(), h, w->mass.data(),
+          w->damping.data(), w->fixed.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1, jacobian,
+          cg, w->def.cg_max_iterations, w->def.cg_tolerance, &solve);
+    } else {
+      *sums = integrate_implicit(topo, h, w->mass.data(), w->damping.data(), w->fixed.data(),
+                                 w->def.gravity, x0, v0, w->f.data(), x1, v1, jacobian, cg,
+                                 w->def.cg_max_iterations, w->def.cg_tolerance, &solve);
+    }
     w->cg_iterations = solve.iterations;
     if (!solve.converged) w->warn(SB_WARN_CG_NOT_CONVERGED);
     return true;

@@ -57,7 +57,7 @@ namespace {
 
 // Bytes of the step's scratch arena: what the step holds throughout (the split candidates and,
 // with substeps, the start state) plus the hungriest of the stages that take theirs in turn
-// (forces: per-spring forces, per-tet volumes; implicit Euler: Jacobian and five CG vectors;
+// (forces: per-spring forces, per-tet volumes; implicit Euler: Jacobian and six CG vectors;
 // contact: candidate and held node lists, normals). Substeps may be switched on later by
 // sb_world_set_def, so their copy is always counted.
 size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
@@ -65,7 +65,7 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   const size_t n3 = size_t(3 * nodes), s = size_t(springs), t = size_t(tets);
   const size_t whole_step = A::need<SplitCandidate>(s) + 2 * A::need<double>(n3);
   const size_t forces = A::need<double>(3 * s) + A::need<double>(t);
-  const size_t implicit = A::need<double>(6 * s) + 5 * A::need<double>(n3);
+  const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
   const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3);
   return whole_step + std::max(forces, std::max(implicit, contact));
 }

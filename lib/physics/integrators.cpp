@@ -94,36 +94,49 @@ StepSums integrate_explicit_list(sb_integrator method, const int32_t* list, int3
 namespace {
 using Vec = Eigen::Map<Eigen::VectorXd>;
 
-// y = K p over the springs (jac holds each spring's symmetric 3x3 block xx xy xz yy yz zz).
-void stiffness_product(const Topology& topo, const double* jac, const double* p, double* y,
-                       int32_t nodes) {
-  for (int32_t i = 0; i < 3 * nodes; ++i) y[i] = 0;
-  for (int32_t s = 0; s < topo.spring_count; ++s) {
-    const int32_t a = topo.spring_nodes[size_t(2 * s)], b = topo.spring_nodes[size_t(2 * s + 1)];
+// The nodes the solve runs over, in a compact numbering: all of them (slot null: node i is i),
+// or a list (node list[i] is i, slot[node] its index or -1 for a node held still).
+struct SolveNodes {
+  int32_t count;
+  const int32_t* list;
+  const int32_t* slot;
+  int32_t node(int32_t i) const { return list ? list[i] : i; }
+  int32_t index(int32_t node) const { return slot ? slot[node] : node; }
+};
+
+// y = K p over the springs (jac holds each spring's symmetric 3x3 block xx xy xz yy yz zz), p and
+// y in the solve's numbering; a held node's p is zero and its y is not kept.
+void stiffness_product(const SpringView& springs, const SolveNodes& nodes, const double* jac,
+                       const double* p, double* y) {
+  for (int32_t i = 0; i < 3 * nodes.count; ++i) y[i] = 0;
+  static const double kZero[3] = {0, 0, 0};
+  for (int32_t s = 0; s < springs.count; ++s) {
+    const int32_t a = nodes.index(springs.ends[2 * s]), b = nodes.index(springs.ends[2 * s + 1]);
     const double* J = jac + 6 * s;
-    const double dx = p[3 * a] - p[3 * b], dy = p[3 * a + 1] - p[3 * b + 1],
-                 dz = p[3 * a + 2] - p[3 * b + 2];
+    const double* pa = a >= 0 ? p + 3 * a : kZero;
+    const double* pb = b >= 0 ? p + 3 * b : kZero;
+    const double dx = pa[0] - pb[0], dy = pa[1] - pb[1], dz = pa[2] - pb[2];
     const double rx = J[0] * dx + J[1] * dy + J[2] * dz;
     const double ry = J[1] * dx + J[3] * dy + J[4] * dz;
     const double rz = J[2] * dx + J[4] * dy + J[5] * dz;
-    y[3 * a] += rx, y[3 * a + 1] += ry, y[3 * a + 2] += rz;
-    y[3 * b] -= rx, y[3 * b + 1] -= ry, y[3 * b + 2] -= rz;
+    if (a >= 0) y[3 * a] += rx, y[3 * a + 1] += ry, y[3 * a + 2] += rz;
+    if (b >= 0) y[3 * b] -= rx, y[3 * b + 1] -= ry, y[3 * b + 2] -= rz;
   }
 }
-}  // namespace
 
-StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
-                            const double* damping, const uint8_t* anchored, const double g[3],
-                            const double* x0, const double* v0, const double* f, double* x1,
-                            double* v1, double* jac, double* const scratch[5], int32_t max_iter,
-                            double tol, ImplicitSolve* out_solve) {
-  const int32_t n = topo.node_count, n3 = 3 * n;
+StepSums solve_implicit(const SpringView& springs, const SolveNodes& nodes, double h,
+                        const double* mass, const double* damping, const uint8_t* anchored,
+                        const double g[3], const double* x0, const double* v0, const double* f,
+                        double* x1, double* v1, double* jac, double* const scratch[6],
+                        int32_t max_iter, double tol, ImplicitSolve* out_solve) {
+  const int32_t n = nodes.count, n3 = 3 * n;
   double *r = scratch[0], *p = scratch[1], *z = scratch[2], *q = scratch[3], *diag = scratch[4];
-  double* dv = v1;  // solved in place, then v1 = v0 + dv
+  // dv in the solve's numbering: in place in v1 when that is the nodes' own numbering
+  double* dv = nodes.list ? scratch[5] : v1;
 
   // Spring blocks K_s = k [(1 - b) d d^T + b I], b = max(0, 1 - l0/l) (b < 0 clamped: PSD).
-  for (int32_t s = 0; s < topo.spring_count; ++s) {
-    const int32_t a = topo.spring_nodes[size_t(2 * s)], bn = topo.spring_nodes[size_t(2 * s + 1)];
+  for (int32_t s = 0; s < springs.count; ++s) {
+    const int32_t a = springs.ends[2 * s], bn = springs.ends[2 * s + 1];
     double d[3] = {x0[3 * a] - x0[3 * bn], x0[3 * a + 1] - x0[3 * bn + 1],
                    x0[3 * a + 2] - x0[3 * bn + 2]};
     const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -133,9 +146,9 @@ StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
       continue;
     }
     for (double& di : d) di /= len;
-    double b = 1.0 - topo.spring_rest[size_t(s)] / len;
+    double b = 1.0 - springs.rest[s] / len;
     b = b > 0 ? b : 0;
-    const double k = topo.spring_k[size_t(s)];
+    const double k = springs.k ? springs.k[s] : springs.k_uniform;
     const double t = k * (1 - b);
     J[0] = t * d[0] * d[0] + k * b;
     J[1] = t * d[0] * d[1];
@@ -146,24 +159,36 @@ StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
   }
   // Jacobi preconditioner: diagonal of M + h C + h^2 K.
   for (int32_t i = 0; i < n; ++i) {
-    const double md = mass[i] + h * damping[i];
+    const int32_t node = nodes.node(i);
+    const double md = mass[node] + h * damping[node];
     diag[3 * i] = diag[3 * i + 1] = diag[3 * i + 2] = md;
   }
-  for (int32_t s = 0; s < topo.spring_count; ++s) {
+  for (int32_t s = 0; s < springs.count; ++s) {
     const double* J = jac + 6 * s;
     for (int e = 0; e < 2; ++e) {
-      const int32_t a = topo.spring_nodes[size_t(2 * s + e)];
+      const int32_t a = nodes.index(springs.ends[2 * s + e]);
+      if (a < 0) continue;
       diag[3 * a] += h * h * J[0];
       diag[3 * a + 1] += h * h * J[3];
       diag[3 * a + 2] += h * h * J[5];
     }
   }
-  // Right-hand side b = h (f + M g - C v0) - h^2 K v0, zero on anchored nodes.
-  stiffness_product(topo, jac, v0, q, n);
+  // Right-hand side b = h (f + M g - C v0) - h^2 K v0, zero on anchored nodes (K v0 over the
+  // solve's nodes: a held node's velocity is zero).
+  const double* v0s = v0;
+  if (nodes.list) {
+    for (int32_t i = 0; i < n; ++i)
+      for (int d = 0; d < 3; ++d) z[3 * i + d] = v0[3 * nodes.node(i) + d];
+    v0s = z;
+  }
+  stiffness_product(springs, nodes, jac, v0s, q);
   for (int32_t i = 0; i < n; ++i) {
+    const int32_t node = nodes.node(i);
     for (int d = 0; d < 3; ++d) {
-      const int32_t j = 3 * i + d;
-      r[j] = anchored[i] ? 0.0 : h * (f[j] + mass[i] * g[d] - damping[i] * v0[j]) - h * h * q[j];
+      const int32_t j = 3 * i + d, jn = 3 * node + d;
+      r[j] = anchored[node]
+                 ? 0.0
+                 : h * (f[jn] + mass[node] * g[d] - damping[node] * v0[jn]) - h * h * q[j];
       dv[j] = 0;
     }
   }
@@ -177,12 +202,13 @@ StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
     solve.converged = false;
     for (int32_t it = 0; it < max_iter; ++it) {
       // q = A p = (M + h C) p + h^2 K p, filtered on anchored nodes.
-      stiffness_product(topo, jac, p, q, n);
+      stiffness_product(springs, nodes, jac, p, q);
       for (int32_t i = 0; i < n; ++i) {
-        const double md = mass[i] + h * damping[i];
+        const int32_t node = nodes.node(i);
+        const double md = mass[node] + h * damping[node];
         for (int d = 0; d < 3; ++d) {
           const int32_t j = 3 * i + d;
-          q[j] = anchored[i] ? 0.0 : md * p[j] + h * h * q[j];
+          q[j] = anchored[node] ? 0.0 : md * p[j] + h * h * q[j];
         }
       }
       const double pq = P.dot(Q);
@@ -205,18 +231,42 @@ StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
 
   StepSums sums;
   for (int32_t i = 0; i < n; ++i) {
+    const int32_t node = nodes.node(i);
     double vv = 0;
     for (int d = 0; d < 3; ++d) {
-      const int32_t j = 3 * i + d;
-      const double vn = anchored[i] ? 0.0 : v0[j] + dv[j];
-      v1[j] = vn;
-      x1[j] = x0[j] + h * vn;
+      const int32_t jn = 3 * node + d;
+      const double vn = anchored[node] ? 0.0 : v0[jn] + dv[3 * i + d];
+      v1[jn] = vn;
+      x1[jn] = x0[jn] + h * vn;
       vv += vn * vn;
-      sums.checksum += x1[j] + vn;
+      sums.checksum += x1[jn] + vn;
     }
-    sums.kinetic += 0.5 * mass[i] * vv;
+    sums.kinetic += 0.5 * mass[node] * vv;
   }
   return sums;
+}
+
+}  // namespace
+
+StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
+                            const double* damping, const uint8_t* anchored, const double g[3],
+                            const double* x0, const double* v0, const double* f, double* x1,
+                            double* v1, double* jac, double* const scratch[5], int32_t max_iter,
+                            double tol, ImplicitSolve* out_solve) {
+  double* const six[6] = {scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], nullptr};
+  return solve_implicit(all_springs(topo), SolveNodes{topo.node_count, nullptr, nullptr}, h, mass,
+                        damping, anchored, g, x0, v0, f, x1, v1, jac, six, max_iter, tol,
+                        out_solve);
+}
+
+StepSums integrate_implicit_list(const SpringView& springs, const int32_t* list, int32_t count,
+                                 const int32_t* slot, double h, const double* mass,
+                                 const double* damping, const uint8_t* held, const double g[3],
+                                 const double* x0, const double* v0, const double* f, double* x1,
+                                 double* v1, double* jac, double* const scratch[6],
+                                 int32_t max_iter, double tol, ImplicitSolve* out_solve) {
+  return solve_implicit(springs, SolveNodes{count, list, slot}, h, mass, damping, held, g, x0, v0,
+                        f, x1, v1, jac, scratch, max_iter, tol, out_solve);
 }
 
 }  // namespace sb

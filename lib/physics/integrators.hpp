@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "mesh/topology.hpp"
+#include "physics/springs.hpp"
 #include "softbreak/softbreak.h"
 
 namespace sb {
@@ -51,5 +52,16 @@ StepSums integrate_implicit(const Topology& topo, double h, const double* mass,
                             const double* x0, const double* v0, const double* f, double* x1,
                             double* v1, double* jac, double* const scratch[5], int32_t max_iter,
                             double tol, ImplicitSolve* out_solve);
+
+// The same over the count nodes of list alone (slot[node]: a node's index in list, -1 for one
+// held still: anchored or asleep, its velocity zero and its position kept) and the springs of
+// springs (those with an end in list, and any to held nodes), for the step over the awake set.
+// held must be 0 for the listed nodes. scratch: 6 arrays of 3 x count.
+StepSums integrate_implicit_list(const SpringView& springs, const int32_t* list, int32_t count,
+                                 const int32_t* slot, double h, const double* mass,
+                                 const double* damping, const uint8_t* held, const double g[3],
+                                 const double* x0, const double* v0, const double* f, double* x1,
+                                 double* v1, double* jac, double* const scratch[6],
+                                 int32_t max_iter, double tol, ImplicitSolve* out_solve);
 
 }  // namespace sb

@@ -54,14 +54,16 @@ static void test_resting_block_sleeps(void**) {
 
 // A tool coming near wakes the nodes around it, and they press back on it as without sleeping.
 // With two substeps too (each substep's force pass over the awake set starts from zero force).
-static void tool_wakes_and_force_matches(int32_t substeps) {
+static void tool_wakes_and_force_matches(int32_t substeps,
+                                         sb_integrator integrator = SB_INTEGRATOR_EXPONENTIAL) {
   double force[2];
   for (int run = 0; run < 2; ++run) {
     sb_world* w = resting_block(run ? 1e-4 : 0);
-    if (substeps > 1) {
+    if (substeps > 1 || integrator != SB_INTEGRATOR_EXPONENTIAL) {
       sb_world_def def;
       SB_CHECK(sb_world_get_def(w, &def));
       def.substeps = substeps;
+      def.integrator = integrator;
       SB_CHECK(sb_world_set_def(w, &def));
     }
     SB_CHECK(sb_world_step(w, 20));
@@ -88,8 +90,8 @@ static void tool_wakes_and_force_matches(int32_t substeps) {
     force[run] = f[2];
     sb_world_destroy(w);
   }
-  std::printf("held force, %d substep(s): awake %.5f N, with sleeping %.5f N\n", substeps, force[0],
-              force[1]);
+  std::printf("held force, %s, %d substep(s): awake %.5f N, with sleeping %.5f N\n",
+              sb_integrator_name(integrator), substeps, force[0], force[1]);
   assert_true(force[0] > 0.1);
   assert_true(std::fabs(force[1] - force[0]) < 0.05 * force[0]);
 }
@@ -97,20 +99,22 @@ static void tool_wakes_and_force_matches(int32_t substeps) {
 static void test_tool_wakes_and_force_matches(void**) {
   tool_wakes_and_force_matches(1);
   tool_wakes_and_force_matches(2);
+  tool_wakes_and_force_matches(1, SB_INTEGRATOR_IMPLICIT_EULER);
 }
 
 // The pass over the awake set with every node awake is the pass over every node up to the order
-// of the sums, substeps included (each substep's force pass starts from zero force): a press with
-// two substeps, sleeping on at a speed nothing falls below, the awake pass forced, ends where
-// the same press with sleeping off ends, within rounding (18 steps: before the first judgement
-// of whether sleeping pays, at twice sleep_time, would suspend it).
-static void test_awake_pass_matches_with_substeps(void**) {
+// of the sums, substeps included (each substep's force pass starts from zero force), the implicit
+// solve too: a press with two substeps, sleeping on at a speed nothing falls below, the awake pass
+// forced, ends where the same press with sleeping off ends, within rounding (18 steps: before the
+// first judgement of whether sleeping pays, at twice sleep_time, would suspend it).
+static void awake_pass_matches(sb_integrator integrator, int32_t substeps) {
   std::vector<double> x[2];
   const double before = sb::sleep_awake_pass_share(1.0);
   for (int run = 0; run < 2; ++run) {
     sb_world_def def = sb_default_world_def();
     def.fracture = 0;
-    def.substeps = 2;
+    def.substeps = substeps;
+    def.integrator = integrator;
     def.sleep_speed = run ? 1e-12 : 0;
     sb_world* w = sbt::paper_world(def);
     sb_tool_def t = sb_default_tool_def();
@@ -130,8 +134,17 @@ static void test_awake_pass_matches_with_substeps(void**) {
   sb::sleep_awake_pass_share(before);
   double worst = 0;
   for (size_t i = 0; i < x[0].size(); ++i) worst = std::max(worst, std::fabs(x[1][i] - x[0][i]));
-  std::printf("awake pass against every node, 2 substeps: largest difference %.3e m\n", worst);
+  std::printf("awake pass against every node, %s, %d substep(s): largest difference %.3e m\n",
+              sb_integrator_name(integrator), substeps, worst);
   assert_true(worst < 1e-12);
+}
+
+static void test_awake_pass_matches_with_substeps(void**) {
+  awake_pass_matches(SB_INTEGRATOR_EXPONENTIAL, 2);
+  // the implicit solve over the awake nodes and listed springs: the same system, summed in
+  // another order
+  awake_pass_matches(SB_INTEGRATOR_IMPLICIT_EULER, 1);
+  awake_pass_matches(SB_INTEGRATOR_IMPLICIT_EULER, 2);
 }
 
 // The same with a thin blade (contact by tet push-out, which walks the awake nodes' tets with
