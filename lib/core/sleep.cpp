@@ -79,8 +79,11 @@ bool sleep_use_awake_pass(const sb_world* w) {
   // Past that share of awake nodes the lists save too little: the pass over every spring and
   // tet is used.
   const double share = g_awake_pass_share.load(std::memory_order_relaxed);
+  // (nothing asleep: the lists would hold every spring; a forced share of 1 is the benchmarks'
+  // and tests' knob)
   return w->def.sleep_speed > 0 && !w->sleep_suspended &&
-         (share >= 1 || double(w->awake_count) < share * double(w->topo.node_count));
+         (share >= 1 ||
+          (w->sleeping > 0 && double(w->awake_count) < share * double(w->topo.node_count)));
 }
 
 namespace {
@@ -486,7 +489,12 @@ void sleep_stage(sb_world* w) {
   // The border sleepers of this step's force pass have their whole force: a push wakes them.
   // (Judged first: a node falling asleep below has no whole force yet.)
   const int32_t judged = w->awake_count;
-  if (!w->awake_pass) sleep_find_border(w);
+  if (!w->awake_pass) {
+    if (w->sleeping > 0)
+      sleep_find_border(w);
+    else
+      w->border_count = 0;
+  }
   // Wakes keep the awake pass's lists when they can (lists_take_woken), else the next step
   // gathers them again.
   bool lists_serve = w->awake_pass && w->gathered_awake == w->awake_version &&
@@ -508,7 +516,7 @@ void sleep_stage(sb_world* w) {
   const double* xp = w->x[1 - w->cur].data();
   const double moved2 = thr * thr * (w->def.dt / w->def.substeps) * (w->def.dt / w->def.substeps);
   const uint32_t mark = next_mark(w);  // each sleeper judged once
-  for (int32_t j = 0; j < judged; ++j) {
+  for (int32_t j = 0; j < (w->sleeping > 0 ? judged : 0); ++j) {
     const int32_t a = w->awake[size_t(j)];
     double d2 = 0;
     for (int k = 0; k < 3; ++k)

@@ -315,6 +315,8 @@ int main(int argc, char** argv) {
        false, 200},
       {"paper 10x10x5, sphere, fracture, sleeping 1e-3", 10, 10, 5, true, true,
        SB_INTEGRATOR_EXPONENTIAL, 1e-3},
+      {"paper 10x10x5, sphere, fracture, implicit, sleeping 1e-3", 10, 10, 5, true, true,
+       SB_INTEGRATOR_IMPLICIT_EULER, 1e-3},
   };
   FILE* csv = std::fopen(out_path, "w");
   if (!csv) {
