@@ -371,7 +371,7 @@ if os.path.exists(os.path.join(RESULTS, "bench_step_awake.csv")):
         ax.axhline(1.0, color="black", linewidth=1,
                    label="sleeping off, stepped alternately (median %.0f us)" % offs[len(offs) // 2])
         ax.set_xlim(right=1.15)
-        ax.axvline(0.9, color="tab:red", linewidth=0.8, linestyle=":", label="switch to every node (90 % awake)")
+        ax.axvline(0.9, color="tab:red", linewidth=0.8, linestyle=":", label="past 90 % awake sleeping suspends")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("share of nodes awake (mean over the measured steps)")
