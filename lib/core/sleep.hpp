@@ -34,9 +34,8 @@ int32_t sleep_resting_nodes(sb_world* w);
 void sleep_wake_all(sb_world* w);
 
 // Sleeping on (def.sleep_speed > 0), the step runs over the awake set (state/world.hpp's awake
-// list, kept in O(1) a change) when it is under this share of the nodes, and over every node
-// otherwise: bench_step's awake-fraction sweep (chart 7) has the awake set's step the cheaper
-// at every share it measured, up to 85 % awake.
+// list, kept in O(1) a change) when some node sleeps and the awake ones are under this share of
+// the nodes, and over every node otherwise (past the share, sleeping is suspended: sleep_stage).
 constexpr double kAwakePassShare = 0.9;
 bool sleep_use_awake_pass(const sb_world* w);
 // Benchmarks and tests set the share (process-wide; 0: never the awake pass, 1: always when

@@ -558,16 +558,18 @@ inline double peak_and_min_after(const std::vector<Force>& f, double* min_after,
   return peak;
 }
 
-// Whether the force grows as a press goes in: the mean magnitude over 21 forces around 1/8 of
-// the way to the peak below the mean around 1/4. Means rather than two single forces, because
-// one force can be from a tick that missed its pose on shared cores (a single-force check failed
-// about once in ten runs).
+// Whether the force grows as a press goes in: the mean magnitude of the forces around 1/8 of the
+// way to the peak below the mean around 1/4, each over a window of a fortieth of the way on
+// either side (31 forces at 1 kHz, 7 at the sanitizers' 250 Hz). Means rather than two single
+// forces, because one force can be from a tick that missed its pose on shared cores (a
+// single-force check failed about once in ten runs).
 inline bool force_grows(const std::vector<Force>& f, size_t at_peak) {
-  if (at_peak < 160 || f.size() <= at_peak) return false;
+  const size_t half = std::max<size_t>(1, at_peak / 40);
+  if (at_peak / 8 < half || f.size() <= at_peak) return false;
   auto mean_around = [&](size_t at) {
     double sum = 0;
-    for (size_t i = at - 10; i <= at + 10; ++i) sum += f[i].magnitude();
-    return sum / 21;
+    for (size_t i = at - half; i <= at + half; ++i) sum += f[i].magnitude();
+    return sum / double(2 * half + 1);
   };
   const double m8 = mean_around(at_peak / 8), m4 = mean_around(at_peak / 4);
   std::printf("force %.3f N around 1/8 of the way to the peak, %.3f N around 1/4\n", m8, m4);
