@@ -46,6 +46,17 @@ uint32_t next_mark(sb_world* w) {
   return w->visit_mark;
 }
 
+double sleep_margin_of(const sb_world* w) {
+  return w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
+}
+
+// Whether the last awake pass's lists are still those of the current awake set and topology, so
+// that woken nodes can be appended to them (lists_take_woken).
+bool lists_current(const sb_world* w) {
+  return w->awake_pass && w->gathered_awake == w->awake_version &&
+         w->gathered_topology == w->topology_version;
+}
+
 }  // namespace
 
 void sleep_find_border(sb_world* w) {
@@ -279,10 +290,8 @@ void sleep_forget_lists(sb_world* w) {
 
 void sleep_wake_near_tools(sb_world* w, double sweep_limit) {
   if (!(w->def.sleep_speed > 0) || w->sleeping == 0 || w->grid_head.empty()) return;
-  const double margin = w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
-  // The last awake pass's lists take the woken nodes, as in sleep_stage.
-  const bool lists_serve = w->awake_pass && w->gathered_awake == w->awake_version &&
-                           w->gathered_topology == w->topology_version;
+  const double margin = sleep_margin_of(w);
+  const bool lists_serve = lists_current(w);  // the woken nodes are appended to them
   for (const Tool& tool : w->tools) {
     if (!tool.alive) continue;
     // The segment the tool's centre sweeps in the coming step (its new pose alone after a
@@ -383,10 +392,6 @@ double speed_gain2_of(const sb_world* w, int32_t i, const double* f, double tau)
   return f2 * g * g;
 }
 
-double sleep_margin_of(const sb_world* w) {
-  return w->def.sleep_margin > 0 ? w->def.sleep_margin : 2 * w->median_edge;
-}
-
 }  // namespace
 
 namespace {
@@ -449,6 +454,15 @@ void sleep_stage(sb_world* w) {
   const double* x = w->pos();
   const double tau = w->def.sleep_time;
   const int32_t quiet_steps = int32_t(std::min(2e9, std::ceil(tau / w->def.dt)));
+  // Suspended (see the end of this function): nothing per node until the hold is nearly over,
+  // then quiet counts over the last sleep_time; sleeping engages again when enough nodes could
+  // sleep, else the hold doubles. Engaged, it is judged after twice sleep_time.
+  const int64_t base_hold = 2 * int64_t(quiet_steps);
+  const int64_t max_hold = kSleepMaxHold * base_hold;
+  const int64_t hold = w->sleep_hold > 0 ? w->sleep_hold : base_hold;
+  const int64_t count_from = hold - quiet_steps;
+  ++w->sleep_mode_steps;
+  if (w->sleep_suspended && w->sleep_mode_steps < count_from) return;
   const NearTools near_tool(w, sleep_margin_of(w));
   auto gain2_of = [&](int32_t i, const double* f) { return speed_gain2_of(w, i, f, tau); };
   auto speed_gain2 = [&](int32_t i) { return gain2_of(i, &w->f[size_t(3 * i)]); };
@@ -461,16 +475,7 @@ void sleep_stage(sb_world* w) {
     const double v2 = vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2];
     return v2 < thr2 && speed_gain2(i) < thr2 && !near_tool(x + 3 * i);
   };
-  // Suspended (see the end of this function): nothing per node until the hold is nearly over,
-  // then quiet counts over the last sleep_time; sleeping engages again when enough nodes could
-  // sleep, else the hold doubles. Engaged, it is judged after twice sleep_time.
-  const int64_t base_hold = 2 * int64_t(quiet_steps);
-  const int64_t max_hold = kSleepMaxHold * base_hold;
-  const int64_t hold = w->sleep_hold > 0 ? w->sleep_hold : base_hold;
-  ++w->sleep_mode_steps;
   if (w->sleep_suspended) {
-    const int64_t count_from = hold - quiet_steps;
-    if (w->sleep_mode_steps < count_from) return;
     for (int32_t j = 0; j < w->awake_count; ++j) {
       const int32_t i = w->awake[size_t(j)];
       int32_t& q = w->quiet[size_t(i)];
@@ -497,8 +502,7 @@ void sleep_stage(sb_world* w) {
   }
   // Wakes keep the awake pass's lists when they can (lists_take_woken), else the next step
   // gathers them again.
-  bool lists_serve = w->awake_pass && w->gathered_awake == w->awake_version &&
-                     w->gathered_topology == w->topology_version;
+  bool lists_serve = lists_current(w);
   auto wake = [&](int32_t i) {
     node_wake(w, i);
     if (lists_serve) lists_take_woken(w, i);

@@ -127,26 +127,33 @@ static void test_memq_deterministic_press_breaks(void**) {
   assert_int_equal(j["splits"].get<int64_t>(), c.fracture_splits());
 }
 
-static void test_memq_realtime_press_breaks(void**) {
-  Memq& mq = rtt::keep<Memq>();
-  Client& c = rtt::keep<Client>("memq://", mq.lcm);
-  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
-  start(s, test_config(), mq.lcm);
-  const int64_t sent = rtt::stream_press(c, 1.4, 0.05, 0.031);
+// The forces that answered the poses of a press streamed into the block (sent of them), checked:
+// nearly one a pose, growing as the sphere presses in (not up to the peak: the block gives way
+// once near a third of the way, 1.7 -> 1.3 N, before the deeper press reaches it), above 1 N at
+// the peak and falling by a fifth after it (the block gave way).
+static std::vector<Force> press_forces_break(Client& c, int64_t sent, const char* what) {
   std::vector<Force> f;
   for (const Force& x : c.forces())
     if (x.pose_seq >= 0) f.push_back(x);
   size_t at_peak = 0;
   double after = 0;
   const double peak = rtt::peak_and_min_after(f, &after, &at_peak);
-  std::printf("real-time press: %zu forces, peak %.3f N at %zu, then down to %.3f N, %lld splits\n",
+  std::printf("%s press: %zu forces, peak %.3f N at %zu, then down to %.3f N, %lld splits\n", what,
               f.size(), peak, at_peak, after, (long long)c.fracture_splits());
-  assert_true(double(f.size()) > 0.7 * double(sent));  // a force for (nearly) every pose
-  // The force grows as the sphere presses in. (Not up to the peak: the block gives way once
-  // near a third of the way, 1.7 -> 1.3 N, before the deeper press reaches the peak.)
+  assert_true(double(f.size()) > 0.7 * double(sent));
   assert_true(rtt::force_grows(f, at_peak));
   assert_true(peak > 1.0);
   assert_true(after < 0.8 * peak);
+  return f;
+}
+
+static void test_memq_realtime_press_breaks(void**) {
+  Memq& mq = rtt::keep<Memq>();
+  Client& c = rtt::keep<Client>("memq://", mq.lcm);
+  sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
+  start(s, test_config(), mq.lcm);
+  const int64_t sent = rtt::stream_press(c, 1.4, 0.05, 0.031);
+  press_forces_break(c, sent, "real-time");
   assert_true(c.fracture_splits() > 0);
   summary(s);
 }
@@ -166,19 +173,8 @@ static void multirate_press(bool catch_up) {
   cfg.watchdog = 5.0;
   start(s, cfg, mq.lcm);
   const int64_t sent = rtt::stream_press(c, 1.4, 0.05, 0.031);
-  std::vector<Force> f;
-  for (const Force& x : c.forces())
-    if (x.pose_seq >= 0) f.push_back(x);
-  size_t at_peak = 0;
-  double after = 0;
-  const double peak = rtt::peak_and_min_after(f, &after, &at_peak);
-  std::printf("multirate press: %zu forces, peak %.3f N at %zu, then down to %.3f N, %lld splits\n",
-              f.size(), peak, at_peak, after, (long long)c.fracture_splits());
-  assert_true(double(f.size()) > 0.7 * double(sent));
+  const std::vector<Force> f = press_forces_break(c, sent, "multirate");
   for (size_t i = 1; i < f.size(); ++i) assert_true(f[i].pose_seq >= f[i - 1].pose_seq);
-  assert_true(rtt::force_grows(f, at_peak));
-  assert_true(peak > 1.0);
-  assert_true(after < 0.8 * peak);
   assert_true(rtt::wait_for([&] { return c.status().splits > 0 && c.topologies() > 1; }, 2));
   const int lift = int(0.4 * rtt::kRate);  // out of the block, then RESET
   for (int i = 0; i <= lift; ++i, rtt::sleep_s(1 / rtt::kRate)) {
