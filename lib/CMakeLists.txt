@@ -1,6 +1,7 @@
 # The core library: one concern a folder. Built once as objects, then shared and static.
 set(SOFTBREAK_SOURCES
   base/error.cpp
+  parallel/pool.cpp
   core/world.cpp
   core/step.cpp
   core/contact_stage.cpp
@@ -34,7 +35,8 @@ target_include_directories(softbreak_objects
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(softbreak_objects PRIVATE SOFTBREAK_BUILDING SOFTBREAK_SHARED)
-target_link_libraries(softbreak_objects PRIVATE softbreak_warnings Eigen3::Eigen ccd)
+find_package(Threads REQUIRED)
+target_link_libraries(softbreak_objects PRIVATE softbreak_warnings Eigen3::Eigen ccd Threads::Threads)
 # Results must not depend on the compiler's target (SOFTBREAK_NATIVE's -march=native): besides
 # -ffp-contract=off (softbreak_flags, every target), Eigen's explicit vectors are off, because
 # their width (SSE2 or AVX) sets the order of its sums (the CG's dot products and norms). The
@@ -62,8 +64,8 @@ endforeach()
 # SB_API: users of the shared library get SOFTBREAK_SHARED from it (dllimport on Windows); the
 # objects are compiled with it (and SOFTBREAK_BUILDING: dllexport).
 target_compile_definitions(softbreak INTERFACE SOFTBREAK_SHARED)
-target_link_libraries(softbreak PRIVATE ccd $<BUILD_INTERFACE:softbreak_flags>)
-target_link_libraries(softbreak_static PUBLIC ccd PRIVATE $<BUILD_INTERFACE:softbreak_flags>)
+target_link_libraries(softbreak PRIVATE ccd Threads::Threads $<BUILD_INTERFACE:softbreak_flags>)
+target_link_libraries(softbreak_static PUBLIC ccd Threads::Threads PRIVATE $<BUILD_INTERFACE:softbreak_flags>)
 if(SOFTBREAK_BUILD_RENDER)
   target_link_libraries(softbreak PRIVATE PkgConfig::OSMESA PkgConfig::PNG)
   target_link_libraries(softbreak_static PUBLIC

@@ -130,6 +130,7 @@ constexpr WorldField kWorldFields[] = {
     SB_WORLD_FIELD(sleep_speed, Number),
     SB_WORLD_FIELD(sleep_time, Number),
     SB_WORLD_FIELD(sleep_margin, Number),
+    SB_WORLD_FIELD(threads, Integer),
 };
 #undef SB_WORLD_FIELD
 

@@ -151,13 +151,18 @@ typedef struct sb_world_def {
   double max_kinetic_energy; /* a step whose kinetic energy exceeds this is unstable;
                                 0 = total mass x (1000 body diagonals per second)^2 / 2 (0) */
   /* sleeping: model no more than the scene needs */
-  double sleep_speed;      /* nodes slower than this, whose force could not make them faster within
-                              sleep_time, farther than sleep_margin from every tool, for sleep_time
-                              seconds, stop being integrated until a push from a neighbour or a tool
-                              wakes them; springs between two held nodes are skipped. 0 = off (0) */
-  double sleep_time;       /* seconds a node must stay quiet before it sleeps (0.1) */
-  double sleep_margin;     /* distance from a tool's bounds that keeps nodes awake; 0 = 2 median
-                              rest edges (0) */
+  double sleep_speed;  /* nodes slower than this, whose force could not make them faster within
+                          sleep_time, farther than sleep_margin from every tool, for sleep_time
+                          seconds, stop being integrated until a push from a neighbour or a tool
+                          wakes them; springs between two held nodes are skipped. 0 = off (0) */
+  double sleep_time;   /* seconds a node must stay quiet before it sleeps (0.1) */
+  double sleep_margin; /* distance from a tool's bounds that keeps nodes awake; 0 = 2 median
+                          rest edges (0) */
+  /* threads a step uses for its pass over every node (springs, inversion guard, integration),
+     the caller's thread included: 1 = none besides it, 0 = one per core this process may use,
+     at most 256. Results are bit-identical for every count. The pass over the awake set
+     (sleeping), implicit Euler, contact and fracture run on the caller's thread. (1) */
+  int32_t threads;
   int32_t internal_cookie; /* set by sb_default_world_def(); do not touch */
 } sb_world_def;
 

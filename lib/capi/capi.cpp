@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <new>
 
 #include "contact/pose.hpp"
@@ -96,6 +97,9 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
     return fail(SB_ERR_RANGE, "%s: inversion_guard and fracture must be 0 or 1", fn);
   if (d.fragment_contact != 0 && d.fragment_contact != 1)
     return fail(SB_ERR_RANGE, "%s: fragment_contact = %d must be 0 or 1", fn, d.fragment_contact);
+  if (d.threads < 0 || d.threads > 256)
+    return fail(SB_ERR_RANGE, "%s: threads = %d must be in 0..256 (0: one per core)", fn,
+                d.threads);
   // Plasticity: a yield past the breaking strain would never be reached before the spring breaks.
   if ((s = nonneg(d.yield_strain, "yield_strain")) ||
       (s = nonneg(d.plastic_creep_rate, "plastic_creep_rate")) ||
@@ -257,6 +261,7 @@ sb_world_def sb_default_world_def(void) {
   d.sleep_speed = 0;
   d.sleep_time = 0.1;
   d.sleep_margin = 0;
+  d.threads = 1;
   d.internal_cookie = kWorldCookie;
   return d;
 }
@@ -267,10 +272,14 @@ sb_status sb_world_create(const sb_world_def* def, sb_world** out_world) {
   *out_world = nullptr;
   return guarded(__func__, [&] {
     if (sb_status s = check_world_def(*def, "sb_world_create")) return s;
-    sb_world* w = new sb_world();
+    std::unique_ptr<sb_world> w(new sb_world());
     w->topology_version = new_world_version();
     w->def = *def;
-    *out_world = w;
+    if (!w->pool->set_threads(def->threads))
+      return fail(SB_ERR_NOMEM,
+                  "sb_world_create: threads = %d: a worker thread could not be started",
+                  def->threads);
+    *out_world = w.release();
     return SB_OK;
   });
 }
@@ -302,6 +311,13 @@ sb_status sb_world_set_def(sb_world* world, const sb_world_def* def) {
       return fail(SB_ERR_INVALID,
                   "sb_world_set_def: youngs_modulus and poisson_ratio cannot change once a body "
                   "exists (its springs were made from them)");
+    if (def->threads != o.threads && !world->pool->set_threads(def->threads)) {
+      world->pool->set_threads(o.threads);
+      return fail(SB_ERR_NOMEM,
+                  "sb_world_set_def: threads = %d: a worker thread could not be started; the def "
+                  "is as it was",
+                  def->threads);
+    }
     world->def = *def;
     sleep_wake_all(world);  // new parameters: every node is judged again
     world_refresh_constants(world);

@@ -63,23 +63,156 @@ void restore_start(sb_world* w, const StepScratch& s) {
     }
 }
 
+// The guard's parameters: f_a0 = guard_force x k x h with the one k, or each tet's (the mean of
+// its springs' k).
+GuardParams guard_params(const sb_world* w) {
+  const Topology& topo = w->topo;
+  const bool per_tet = topo.material_springs;
+  return GuardParams{w->def.guard_distance,
+                     per_tet ? w->def.guard_force : w->def.guard_force * w->def.spring_k,
+                     per_tet ? topo.tet_k.data() : nullptr, topo.tet_rest_height.data(),
+                     topo.tet_max_height.data()};
+}
+
+// The pass over every node in chunks for the world's pool (one thread runs them in turn). Each
+// chunk writes only its own index range, so the result is the same bits whoever runs which
+// chunk and equal to the spring-order scatter of spring_forces (the gather adds in its order).
+//   job 1: per-spring forces (spring chunks) and six tet volumes (tet chunks), both from x alone;
+//   job 2: each node's force gathered from its row (node chunks) and the tets the guard must
+//          look at (tet chunks, which need job 1's longest spring);
+//   then, on the caller's thread, eq. 6 on those few tets in tet order (it adds to the forces).
+struct ForcePass {
+  const Topology* topo;
+  const double* x;
+  double* f;
+  SpringView springs;
+  TetView tets;
+  GuardParams guard;
+  double stretch_limit;
+  double* F;                   // (4 x springs)
+  double* vol6;                // (tets)
+  int32_t* flagged;            // (tets) per tet chunk, from its first tet
+  SplitCandidate* candidates;  // per spring chunk, from its first spring; NULL: fracture off
+  int32_t* candidate_counts;   // (spring chunks)
+  double* chunk_max_len2;      // (spring chunks)
+  int32_t* flagged_counts;     // (tet chunks)
+  int32_t spring_chunks, tet_chunks, node_chunks;
+  const int32_t* order;  // job chunk -> this pass's chunk (see merge_chunks)
+  double max_len2;
+};
+
+// The chunks of two kinds (a spring or node chunks, then b tet chunks) in one job, merged by
+// their place in their own array, so that each thread's contiguous share of a job (WorkerPool)
+// is the same part of the body for both kinds and in every job: what a thread wrote, it mostly
+// reads next (its cache, not the other core's). order[c] is a chunk of the first kind (< a) or
+// a + a chunk of the second.
+void merge_chunks(int32_t a, int32_t b, int32_t* order) {
+  int32_t i = 0, j = 0, c = 0;
+  while (i < a || j < b) {
+    const bool first = j >= b || (i < a && int64_t(2 * i + 1) * b <= int64_t(2 * j + 1) * a);
+    order[c++] = first ? i++ : a + j++;
+  }
+}
+
+void force_job_springs_and_volumes(void* ctx, int32_t job_chunk) {
+  ForcePass& p = *static_cast<ForcePass*>(ctx);
+  const int32_t c = p.order[job_chunk];
+  if (c < p.spring_chunks) {
+    const int32_t s0 = c * kSpringChunk, s1 = std::min(p.springs.count, s0 + kSpringChunk);
+    p.chunk_max_len2[c] =
+        spring_pass_range(p.springs, s0, s1, p.x, p.stretch_limit, p.F,
+                          p.candidates ? p.candidates + s0 : nullptr, &p.candidate_counts[c]);
+    return;
+  }
+  const int32_t t0 = (c - p.spring_chunks) * kTetChunk;
+  guard_volumes_range(p.tets, t0, std::min(p.tets.count, t0 + kTetChunk), p.x, p.vol6);
+}
+
+void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
+  ForcePass& p = *static_cast<ForcePass*>(ctx);
+  const int32_t c = p.order[job_chunk];
+  if (c < p.node_chunks) {
+    const int32_t n0 = c * kNodeChunk;
+    gather_spring_forces(*p.topo, n0, std::min(p.topo->node_count, n0 + kNodeChunk), p.F, p.f);
+    return;
+  }
+  const int32_t k = c - p.node_chunks, t0 = k * kTetChunk;
+  p.flagged_counts[k] =
+      guard_flag_range(p.tets, p.guard, t0, std::min(p.tets.count, t0 + kTetChunk), p.max_len2,
+                       p.vol6, p.flagged + t0);
+}
+
+int32_t chunks_of(int32_t count, int32_t chunk) {
+  return (count + chunk - 1) / chunk;
+}
+
+bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
+  Topology& topo = w->topo;
+  topo.refresh_rows();  // the rows the splits since the last pass changed (O(their degree))
+  const ScratchScope scope(w->scratch);
+  ForcePass p;
+  p.topo = &topo;
+  p.x = x;
+  p.f = w->f.data();
+  p.springs = all_springs(topo);
+  if (!topo.material_springs && !topo.k_shared)
+    p.springs.k = nullptr, p.springs.k_uniform = w->def.spring_k;
+  const bool guard = w->def.inversion_guard != 0;
+  p.tets = all_tets(topo);
+  p.guard = guard_params(w);
+  p.stretch_limit = w->def.stretch_limit;
+  p.spring_chunks = chunks_of(p.springs.count, kSpringChunk);
+  p.tet_chunks = guard ? chunks_of(p.tets.count, kTetChunk) : 0;
+  p.node_chunks = chunks_of(topo.node_count, kNodeChunk);
+  p.F = w->scratch.take<double>(4 * size_t(topo.spring_capacity));
+  p.vol6 = w->scratch.take<double>(size_t(topo.tet_count));
+  p.flagged = w->scratch.take<int32_t>(size_t(topo.tet_count));
+  p.candidate_counts = w->scratch.take<int32_t>(size_t(p.spring_chunks) + 1);
+  p.chunk_max_len2 = w->scratch.take<double>(size_t(p.spring_chunks) + 1);
+  p.flagged_counts = w->scratch.take<int32_t>(size_t(p.tet_chunks) + 1);
+  const size_t most_chunks = size_t(std::max(p.spring_chunks, p.node_chunks) + p.tet_chunks);
+  int32_t* order = w->scratch.take<int32_t>(most_chunks + 1);
+  if (!p.F || !p.vol6 || !p.flagged || !p.candidate_counts || !p.chunk_max_len2 ||
+      !p.flagged_counts || !order)
+    return false;
+  p.candidates = step.candidates;
+  p.order = order;
+  WorkerPool& pool = *w->pool;
+  merge_chunks(p.spring_chunks, p.tet_chunks, order);
+  pool.run(p.spring_chunks + p.tet_chunks, force_job_springs_and_volumes, &p);
+  p.max_len2 = 0;
+  int32_t found = 0;
+  for (int32_t c = 0; c < p.spring_chunks; ++c) {
+    p.max_len2 = std::max(p.max_len2, p.chunk_max_len2[c]);
+    if (p.candidates && p.candidate_counts[c] > 0) {
+      std::memmove(p.candidates + found, p.candidates + size_t(c) * kSpringChunk,
+                   sizeof(SplitCandidate) * size_t(p.candidate_counts[c]));
+      found += p.candidate_counts[c];
+    }
+  }
+  step.candidate_count = p.candidates ? found : 0;
+  merge_chunks(p.node_chunks, p.tet_chunks, order);
+  pool.run(p.node_chunks + p.tet_chunks, force_job_gather_and_flag, &p);
+  for (int32_t k = 0; k < p.tet_chunks; ++k)
+    guard_apply_listed(p.tets, p.guard, x, p.flagged + size_t(k) * kTetChunk, p.flagged_counts[k],
+                       p.vol6, p.f);
+  return true;
+}
+
 // Stage 1: internal forces at x: springs (eq. 5, collecting over-stretched ones for eq. 7) and
 // the inversion guard (eq. 6). Its per-spring forces and per-tet volumes are scratch for the
 // stage alone. False when the scratch arena is too small (a sizing bug).
 bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
+  if (!w->awake_pass) return stage_forces_all_nodes(w, x, step);
   const Topology& topo = w->topo;
   const ScratchScope scope(w->scratch);
-  double* spring_scratch = w->scratch.take<double>(3 * size_t(topo.spring_capacity));
+  double* spring_scratch = w->scratch.take<double>(4 * size_t(topo.spring_capacity));
   double* tet_scratch = w->scratch.take<double>(size_t(topo.tet_count));
   if (!spring_scratch || !tet_scratch) return false;
-  if (w->awake_pass)
-    sleep_zero_forces(w);  // what its lists add to
-  else
-    std::memset(w->f.data(), 0, sizeof(double) * size_t(3 * topo.node_count));
-  // With sleeping nodes, springs between two of them are skipped (their force moves nothing).
-  SpringView springs = w->active_count >= 0 ? SpringView{w->active_count, w->active_ends.data(),
-                                                         w->active_rest.data(), w->active_k.data()}
-                                            : all_springs(topo);
+  sleep_zero_forces(w);  // what its lists add to
+  // Springs between two sleeping nodes are skipped (their force moves nothing).
+  SpringView springs{w->active_count, w->active_ends.data(), w->active_rest.data(),
+                     w->active_k.data()};
   // The paper's mode: one k for every spring, read once rather than from a per-spring array
   // (until a split shares a spring's k between its copies).
   if (!topo.material_springs && !topo.k_shared)
@@ -89,19 +222,30 @@ bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
                     &step.candidate_count, spring_scratch, topo.spring_capacity);
   if (!step.candidates) step.candidate_count = 0;
   if (w->def.inversion_guard) {
-    // f_a0 = guard_force x k x h: the one k, or each tet's (the mean of its springs' k)
-    const bool per_tet = topo.material_springs;
-    const GuardParams guard{w->def.guard_distance,
-                            per_tet ? w->def.guard_force : w->def.guard_force * w->def.spring_k,
-                            per_tet ? topo.tet_k.data() : nullptr, topo.tet_rest_height.data(),
-                            topo.tet_max_height.data()};
-    const TetView tets =
-        w->active_count >= 0
-            ? TetView{w->active_tet_count, w->active_tet_nodes.data(), w->active_tet_ids.data()}
-            : all_tets(topo);
-    inversion_guard(tets, guard, x, max_len2, w->f.data(), tet_scratch);
+    const TetView tets{w->active_tet_count, w->active_tet_nodes.data(), w->active_tet_ids.data()};
+    inversion_guard(tets, guard_params(w), x, max_len2, w->f.data(), tet_scratch);
   }
   return true;
+}
+
+// The explicit integrator over every node in chunks of kNodeChunk for the pool; each chunk's
+// sums are its own and are added in chunk order, so they too are the same for any thread count.
+struct IntegratePass {
+  sb_integrator method;
+  int32_t nodes;
+  const double *coef, *mass, *g, *x0, *v0, *f;
+  const uint8_t* fixed;
+  double *x1, *v1;
+  StepSums* sums;  // (chunks)
+};
+
+void integrate_job(void* ctx, int32_t c) {
+  IntegratePass& p = *static_cast<IntegratePass*>(ctx);
+  const int32_t n0 = c * kNodeChunk, n = std::min(p.nodes, n0 + kNodeChunk) - n0;
+  const size_t i3 = 3 * size_t(n0);
+  p.sums[c] =
+      integrate_explicit(p.method, n, p.coef + kCoefPerNode * size_t(n0), p.mass + n0, p.fixed + n0,
+                         p.g, p.x0 + i3, p.v0 + i3, p.f + i3, p.x1 + i3, p.v1 + i3);
 }
 
 // Stage 2: the integrator, from (x0, v0) into (x1, v1); implicit Euler's Jacobian and CG vectors
@@ -142,8 +286,27 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
                                 w->mass.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1);
     return true;
   }
-  *sums = integrate_explicit(w->def.integrator, topo.node_count, w->coef.data(), w->mass.data(),
-                             w->fixed.data(), w->def.gravity, x0, v0, w->f.data(), x1, v1);
+  const ScratchScope scope(w->scratch);
+  const int32_t chunks = chunks_of(topo.node_count, kNodeChunk);
+  IntegratePass p{w->def.integrator,
+                  topo.node_count,
+                  w->coef.data(),
+                  w->mass.data(),
+                  w->def.gravity,
+                  x0,
+                  v0,
+                  w->f.data(),
+                  w->fixed.data(),
+                  x1,
+                  v1,
+                  w->scratch.take<StepSums>(size_t(chunks) + 1)};
+  if (!p.sums) return false;
+  w->pool->run(chunks, integrate_job, &p);
+  *sums = StepSums{};
+  for (int32_t c = 0; c < chunks; ++c) {
+    sums->kinetic += p.sums[c].kinetic;
+    sums->checksum += p.sums[c].checksum;
+  }
   return true;
 }
 

@@ -64,16 +64,24 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   using A = ScratchArena;
   const size_t n3 = size_t(3 * nodes), s = size_t(springs), t = size_t(tets);
   const size_t whole_step = A::need<SplitCandidate>(s) + 2 * A::need<double>(n3);
-  const size_t forces = A::need<double>(3 * s) + A::need<double>(t);
+  // per-spring forces, tet volumes and the tets flagged for the guard, per-chunk results
+  const size_t chunks = s / kSpringChunk + t / kTetChunk + 2;
+  const size_t node_chunks = size_t(nodes) / kNodeChunk + 1;
+  const size_t forces = A::need<double>(4 * s) + A::need<double>(t) + A::need<int32_t>(t) +
+                        2 * A::need<int32_t>(chunks) + A::need<double>(chunks) +
+                        A::need<int32_t>(chunks + node_chunks);
+  const size_t integrate = A::need<StepSums>(size_t(nodes) / kNodeChunk + 1);
   const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
   const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3);
-  return whole_step + std::max(forces, std::max(implicit, contact));
+  return whole_step + std::max(std::max(forces, integrate), std::max(implicit, contact));
 }
 
 // Bytes of the per-node, per-spring and per-tet buffers world_add_mesh sizes (a lower bound).
 double world_bytes_needed(int64_t nodes, int64_t springs, int64_t tets) {
-  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 6;    // state, lists, flags
-  const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 2 + 8 + 8 + 4;  // topology, active list
+  // state, lists, flags, the gather's rows
+  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 6 + 4 * 6 + 1;
+  // topology, the gather's rows (3 entries a spring), active list
+  const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 3 + 4 * 2 + 8 + 8 + 4;
   // corners, masses, rest heights, shares of k, contact marks, fragment queries
   const double per_tet = 4 * 4 * 4 + 8 * 4 + 8 * 5 + 8 * 7 + 4 + 4 + 4;
   return per_node * double(nodes) + per_spring * double(springs) + per_tet * double(tets) +

@@ -8,6 +8,13 @@
 
 namespace sb {
 
+// Chunks of the pass over every node (core/step.cpp), for the world's pool. The force pass's
+// results do not depend on them at all; the integrator's energy sums are added per node chunk,
+// so kNodeChunk fixes their order whatever the thread count.
+constexpr int32_t kSpringChunk = 2048;
+constexpr int32_t kTetChunk = 2048;
+constexpr int32_t kNodeChunk = 512;
+
 // A new world's topology version: its serial number in the process in the upper 32 bits, no
 // changes yet in the lower (see sb_world_topology_version).
 uint64_t new_world_version();

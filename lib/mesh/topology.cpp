@@ -12,6 +12,12 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
   if (nodes > node_capacity) {
     node_first_corner.resize(size_t(nodes), -1);
     node_first_end.resize(size_t(nodes), -1);
+    row_start.resize(size_t(nodes), 0);
+    row_len.resize(size_t(nodes), 0);
+    row_cap.resize(size_t(nodes), 0);
+    row_lead.resize(size_t(nodes), 0);
+    row_dirty.resize(size_t(nodes), 0);
+    row_dirty_list.resize(size_t(nodes), 0);
     node_capacity = nodes;
   }
   tet_nodes.reserve(size_t(4) * size_t(tets));
@@ -32,9 +38,76 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
     end_prev.resize(size_t(2) * size_t(springs));
     spring_capacity = springs;
   }
+  // Every row with its slack (2 entries a spring, kRowSlack a node), and as much again as half
+  // the springs' entries for rows that outgrow their room until the next compaction.
+  const size_t entries =
+      size_t(3) * size_t(spring_capacity) + size_t(kRowSlack) * size_t(node_capacity);
+  if (entries > row_entries.size()) row_entries.resize(entries, 0);
+  rows_valid = false;
+}
+
+void Topology::mark_row(int32_t n) {
+  if (!rows_valid || row_dirty[size_t(n)]) return;
+  row_dirty[size_t(n)] = 1;
+  row_dirty_list[size_t(row_dirty_count++)] = n;
+}
+
+bool Topology::write_row(int32_t n) {
+  int32_t degree = 0;
+  for (int32_t e = node_first_end[size_t(n)]; e >= 0; e = end_next[size_t(e)]) ++degree;
+  if (degree > row_cap[size_t(n)]) {
+    const int64_t cap = int64_t(degree) + kRowSlack;
+    if (int64_t(row_used) + cap > int64_t(row_entries.size())) return false;
+    row_start[size_t(n)] = row_used;
+    row_cap[size_t(n)] = int32_t(cap);
+    row_used += int32_t(cap);
+  }
+  int32_t* row = &row_entries[size_t(row_start[size_t(n)])];
+  int32_t len = 0;
+  for (int32_t e = node_first_end[size_t(n)]; e >= 0; e = end_next[size_t(e)]) {
+    // Insertion sort by spring index as the row is written (rows are short).
+    const int32_t v = (e & 1) ? ~(e >> 1) : (e >> 1);
+    const int32_t key = e >> 1;
+    int32_t j = len++;
+    for (; j > 0; --j) {
+      const int32_t u = row[j - 1];
+      if ((u < 0 ? ~u : u) < key) break;
+      row[j] = u;
+    }
+    row[j] = v;
+  }
+  row_len[size_t(n)] = len;
+  int32_t lead = 0;
+  while (lead < len && row[lead] < 0) ++lead;
+  bool simple = true;
+  for (int32_t j = lead + 1; j < len && simple; ++j) simple = row[j] == row[j - 1] + 1;
+  row_lead[size_t(n)] = simple ? lead : -1;
+  return true;
+}
+
+void Topology::build_all_rows() {
+  row_used = 0;
+  for (int32_t n = 0; n < node_capacity; ++n) {
+    row_cap[size_t(n)] = 0;
+    row_len[size_t(n)] = 0;
+    row_lead[size_t(n)] = 0;
+  }
+  // Fits: the rows hold 2 entries a spring and kRowSlack a node, within the reserved size.
+  for (int32_t n = 0; n < node_count; ++n) write_row(n);
+  rows_valid = true;
+}
+
+void Topology::refresh_rows() {
+  bool rebuild = !rows_valid;
+  for (int32_t i = 0; i < row_dirty_count && !rebuild; ++i)
+    rebuild = !write_row(row_dirty_list[size_t(i)]);
+  for (int32_t i = 0; i < row_dirty_count; ++i) row_dirty[size_t(row_dirty_list[size_t(i)])] = 0;
+  row_dirty_count = 0;
+  if (rebuild) build_all_rows();
 }
 
 void Topology::link_end(int32_t end, int32_t n) {
+  mark_row(n);
   const int32_t head = node_first_end[size_t(n)];
   end_prev[size_t(end)] = -1;
   end_next[size_t(end)] = head;
@@ -44,6 +117,7 @@ void Topology::link_end(int32_t end, int32_t n) {
 
 void Topology::unlink_end(int32_t end) {
   const int32_t n = spring_nodes[size_t(end)];
+  mark_row(n);
   const int32_t p = end_prev[size_t(end)], q = end_next[size_t(end)];
   if (p >= 0) {
     end_next[size_t(p)] = q;
@@ -75,6 +149,7 @@ void Topology::remove_spring(int32_t s) {
   for (int e = 0; e < 2; ++e) {
     const int32_t from = 2 * last + e, to = 2 * s + e;
     spring_nodes[size_t(to)] = spring_nodes[size_t(from)];
+    mark_row(spring_nodes[size_t(to)]);  // its entry names the spring by its new index
     end_prev[size_t(to)] = end_prev[size_t(from)];
     end_next[size_t(to)] = end_next[size_t(from)];
     if (end_prev[size_t(to)] >= 0) {
@@ -183,6 +258,7 @@ void append_mesh(Topology& topo, const MeshData& mesh, const std::vector<double>
   if (topo.tet_count == 0) topo.material_springs = from_material;
   if (!from_material) topo.paper_k = material.spring_k;
   const int32_t node0 = topo.node_count, tet0 = topo.tet_count;
+  topo.rows_valid = false;  // every row is built again before the next gather
   topo.node_count += mesh.node_count();
   for (int32_t t = 0; t < mesh.tet_count(); ++t) {
     const int32_t tet = topo.tet_count++;

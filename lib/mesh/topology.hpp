@@ -59,6 +59,27 @@ struct Topology {
   std::vector<int32_t> end_next;  // (2 x spring_capacity)
   std::vector<int32_t> end_prev;  // (2 x spring_capacity)
 
+  // --- rows of the force gather (physics/springs.hpp) ---
+  // Per node, its spring ends sorted by spring index (s where it is the spring's first end, ~s
+  // where it is the second), with room to grow: the node-centric form of the incidence lists.
+  // A change of a node's springs marks its row (O(1)); refresh_rows() rewrites the marked rows
+  // before the next gather (O(degree) each, into the room kept: never an allocation), or all
+  // rows when the room is used up or a body was added.
+  std::vector<int32_t> row_start, row_len, row_cap;  // (node_capacity)
+  // (node_capacity) how many second-end entries lead the row when the rest of it is one run of
+  // first-end springs with consecutive indices (the form every row of a body as built has, and
+  // most keep: the gather then needs no test per entry); -1 for any other row.
+  std::vector<int32_t> row_lead;
+  std::vector<int32_t> row_entries;     // (kRowEntriesPerSpring x springs + ...)
+  int32_t row_used = 0;                 // entries handed out to rows
+  std::vector<uint8_t> row_dirty;       // (node_capacity) 1 = marked
+  std::vector<int32_t> row_dirty_list;  // (node_capacity) the marked nodes
+  int32_t row_dirty_count = 0;
+  bool rows_valid = false;  // false: every row is built again by the next refresh
+  void refresh_rows();
+  // Room a row gets beyond its degree when written, so that a split's extra spring rarely moves it.
+  static constexpr int32_t kRowSlack = 2;
+
   // Grows every array to the capacities (never shrinks); called only when a body is added.
   void reserve(int32_t nodes, int32_t tets, int32_t springs);
 
@@ -85,6 +106,9 @@ struct Topology {
  private:
   void link_end(int32_t end, int32_t n);
   void unlink_end(int32_t end);
+  void mark_row(int32_t n);
+  void build_all_rows();
+  bool write_row(int32_t n);  // false: no room left (build_all_rows compacts)
 };
 
 // Fragments: tets joined through shared nodes. join_tets leaves a union-find forest in parent

@@ -73,76 +73,111 @@ TetView all_tets(const Topology& topo) {
   return {topo.tet_count, topo.tet_nodes.data(), nullptr};
 }
 
+namespace {
+
+// Eq. 6 on tet entry t of tets, whose six volume is vol6 and which the body's longest edge did
+// not reject.
+void guard_tet(TetView tets, const GuardParams& g, const double* x, int32_t t, double vol6,
+               double* f) {
+  const int32_t id = tets.ids ? tets.ids[t] : t;
+  const int32_t* n = tets.nodes + 4 * t;
+  // The same bound with the tet's own longest edge: the body's longest spring is a coarse
+  // cell's on a graded mesh, and no fine tet would pass the test above.
+  double own_len2 = 0;
+  for (const auto& e : kEdgeCorners) {
+    const double* a = x + 3 * n[e[0]];
+    const double* b = x + 3 * n[e[1]];
+    const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+    own_len2 = std::max(own_len2, dx * dx + dy * dy + dz * dz);
+  }
+  if (vol6 > g.rel_distance * 0.8660254037844386 * own_len2 * g.max_height[id]) return;
+  for (int face = 0; face < 4; ++face) {
+    const double h = g.rest_height[4 * id + face];
+    const int32_t ia = n[kFaceCorners[face][0]], ib = n[kFaceCorners[face][1]],
+                  ic = n[kFaceCorners[face][2]], ip = n[face];
+    const double* a = x + 3 * ia;
+    const double* b = x + 3 * ib;
+    const double* c = x + 3 * ic;
+    const double* p = x + 3 * ip;
+    const double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
+    const double wx = c[0] - a[0], wy = c[1] - a[1], wz = c[2] - a[2];
+    double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;  // outward
+    const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
+    if (!(len > 0)) continue;  // collapsed face: no normal to push along
+    nx /= len, ny /= len, nz /= len;
+    const double d = -((p[0] - a[0]) * nx + (p[1] - a[1]) * ny + (p[2] - a[2]) * nz);
+    if (d > g.rel_distance * h) continue;
+    // The pair of forces acts along the line from p to q, the point of the face closest to p:
+    // on p away from q (towards q when p has passed through the plane, d < 0), the opposite
+    // on the face at q with q's barycentric weights. Equal, opposite and on one line, so the
+    // pair adds no momentum and no angular momentum; the weights stay in [0, 1] where the
+    // projection's own would grow without bound on a collapsing face. With p over the face,
+    // q is its projection and this is eq. 6's -n f_a0 exactly.
+    double wgt[3];
+    closest_on_triangle(p, a, b, c, wgt);
+    double ex = p[0] - (wgt[0] * a[0] + wgt[1] * b[0] + wgt[2] * c[0]);
+    double ey = p[1] - (wgt[0] * a[1] + wgt[1] * b[1] + wgt[2] * c[1]);
+    double ez = p[2] - (wgt[0] * a[2] + wgt[1] * b[2] + wgt[2] * c[2]);
+    const double e2 = ex * ex + ey * ey + ez * ez;
+    if (e2 > 1e-18 * h * h && d != 0) {
+      const double s = (d > 0 ? 1.0 : -1.0) / std::sqrt(e2);
+      ex *= s, ey *= s, ez *= s;
+    } else {  // p exactly in the face's plane: along the inward normal (no torque when p is
+              // on the face itself; beside it, in a flat tet, a small one is accepted)
+      ex = -nx, ey = -ny, ez = -nz;
+    }
+    // f_a0 of eq. 6 for this face (the product as before when every spring has one k)
+    const double fa0 = (g.tet_k ? g.force_per_height * g.tet_k[id] : g.force_per_height) * h;
+    const double fx = fa0 * ex, fy = fa0 * ey, fz = fa0 * ez;
+    f[3 * ip] += fx;
+    f[3 * ip + 1] += fy;
+    f[3 * ip + 2] += fz;
+    const int32_t q[3] = {ia, ib, ic};
+    for (int k = 0; k < 3; ++k) {
+      f[3 * q[k]] -= wgt[k] * fx;
+      f[3 * q[k] + 1] -= wgt[k] * fy;
+      f[3 * q[k] + 2] -= wgt[k] * fz;
+    }
+  }
+}
+
+// d = 6V / (2 area) >= 6V / (sqrt(3)/2 max_len2): a tet with a larger volume has no face within
+// its largest d0 of the opposite node, so its determinant alone rejects it.
+double guard_skip_scale(const GuardParams& g, double max_len2) {
+  return g.rel_distance * 0.8660254037844386 * max_len2;
+}
+
+}  // namespace
+
 void inversion_guard(TetView tets, const GuardParams& g, const double* x, double max_len2,
                      double* f, double* scratch) {
-  // d = 6V / (2 area) >= 6V / (sqrt(3)/2 max_len2): a tet with a larger volume has no face
-  // within its largest d0 of the opposite node, so its determinant alone rejects it.
-  const double skip_scale = g.rel_distance * 0.8660254037844386 * max_len2;
-  const int32_t* tn = tets.nodes;
-  tet_volumes6(tets.count, tn, x, scratch);
+  const double skip_scale = guard_skip_scale(g, max_len2);
+  tet_volumes6(tets.count, tets.nodes, x, scratch);
   for (int32_t t = 0; t < tets.count; ++t) {
     const int32_t id = tets.ids ? tets.ids[t] : t;
     if (scratch[t] > skip_scale * g.max_height[id]) continue;
-    const int32_t* n = tn + 4 * t;
-    // The same bound with the tet's own longest edge: the body's longest spring is a coarse
-    // cell's on a graded mesh, and no fine tet would pass the test above.
-    double own_len2 = 0;
-    for (const auto& e : kEdgeCorners) {
-      const double* a = x + 3 * n[e[0]];
-      const double* b = x + 3 * n[e[1]];
-      const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
-      own_len2 = std::max(own_len2, dx * dx + dy * dy + dz * dz);
-    }
-    if (scratch[t] > g.rel_distance * 0.8660254037844386 * own_len2 * g.max_height[id]) continue;
-    for (int face = 0; face < 4; ++face) {
-      const double h = g.rest_height[4 * id + face];
-      const int32_t ia = n[kFaceCorners[face][0]], ib = n[kFaceCorners[face][1]],
-                    ic = n[kFaceCorners[face][2]], ip = n[face];
-      const double* a = x + 3 * ia;
-      const double* b = x + 3 * ib;
-      const double* c = x + 3 * ic;
-      const double* p = x + 3 * ip;
-      const double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
-      const double wx = c[0] - a[0], wy = c[1] - a[1], wz = c[2] - a[2];
-      double nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx;  // outward
-      const double len = std::sqrt(nx * nx + ny * ny + nz * nz);
-      if (!(len > 0)) continue;  // collapsed face: no normal to push along
-      nx /= len, ny /= len, nz /= len;
-      const double d = -((p[0] - a[0]) * nx + (p[1] - a[1]) * ny + (p[2] - a[2]) * nz);
-      if (d > g.rel_distance * h) continue;
-      // The pair of forces acts along the line from p to q, the point of the face closest to p:
-      // on p away from q (towards q when p has passed through the plane, d < 0), the opposite
-      // on the face at q with q's barycentric weights. Equal, opposite and on one line, so the
-      // pair adds no momentum and no angular momentum; the weights stay in [0, 1] where the
-      // projection's own would grow without bound on a collapsing face. With p over the face,
-      // q is its projection and this is eq. 6's -n f_a0 exactly.
-      double wgt[3];
-      closest_on_triangle(p, a, b, c, wgt);
-      double ex = p[0] - (wgt[0] * a[0] + wgt[1] * b[0] + wgt[2] * c[0]);
-      double ey = p[1] - (wgt[0] * a[1] + wgt[1] * b[1] + wgt[2] * c[1]);
-      double ez = p[2] - (wgt[0] * a[2] + wgt[1] * b[2] + wgt[2] * c[2]);
-      const double e2 = ex * ex + ey * ey + ez * ez;
-      if (e2 > 1e-18 * h * h && d != 0) {
-        const double s = (d > 0 ? 1.0 : -1.0) / std::sqrt(e2);
-        ex *= s, ey *= s, ez *= s;
-      } else {  // p exactly in the face's plane: along the inward normal (no torque when p is
-                // on the face itself; beside it, in a flat tet, a small one is accepted)
-        ex = -nx, ey = -ny, ez = -nz;
-      }
-      // f_a0 of eq. 6 for this face (the product as before when every spring has one k)
-      const double fa0 = (g.tet_k ? g.force_per_height * g.tet_k[id] : g.force_per_height) * h;
-      const double fx = fa0 * ex, fy = fa0 * ey, fz = fa0 * ez;
-      f[3 * ip] += fx;
-      f[3 * ip + 1] += fy;
-      f[3 * ip + 2] += fz;
-      const int32_t q[3] = {ia, ib, ic};
-      for (int k = 0; k < 3; ++k) {
-        f[3 * q[k]] -= wgt[k] * fx;
-        f[3 * q[k] + 1] -= wgt[k] * fy;
-        f[3 * q[k] + 2] -= wgt[k] * fz;
-      }
-    }
+    guard_tet(tets, g, x, t, scratch[t], f);
   }
+}
+
+void guard_volumes_range(TetView tets, int32_t t0, int32_t t1, const double* x, double* vol6) {
+  tet_volumes6(t1 - t0, tets.nodes + 4 * size_t(t0), x, vol6 + t0);
+}
+
+int32_t guard_flag_range(TetView tets, const GuardParams& g, int32_t t0, int32_t t1,
+                         double max_len2, const double* vol6, int32_t* out) {
+  const double skip_scale = guard_skip_scale(g, max_len2);
+  int32_t count = 0;
+  for (int32_t t = t0; t < t1; ++t) {
+    const int32_t id = tets.ids ? tets.ids[t] : t;
+    if (!(vol6[t] > skip_scale * g.max_height[id])) out[count++] = t;
+  }
+  return count;
+}
+
+void guard_apply_listed(TetView tets, const GuardParams& g, const double* x, const int32_t* list,
+                        int32_t count, const double* vol6, double* f) {
+  for (int32_t j = 0; j < count; ++j) guard_tet(tets, g, x, list[j], vol6[list[j]], f);
 }
 
 }  // namespace sb

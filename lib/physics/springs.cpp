@@ -11,13 +11,12 @@ namespace sb {
 
 namespace {
 
-// Where the pass writes: per spring the force on its first end (contiguous arrays, so the
+// Where the pass writes: per spring the force on its first end (F: x, y, z, 0 at 4 s, one
+// aligned 32-byte block a spring, so that the gather reads a spring's force in one load and the
 // scatter has no store-to-load chains through f), and the over-stretched springs of eq. 7
 // (l = l0) in spring order; lim2 = +inf when fracture is off, so none is.
 struct PassOut {
-  double* __restrict fx;
-  double* __restrict fy;
-  double* __restrict fz;
+  double* __restrict F;
   double lim2;
   SplitCandidate* out;
   int32_t count;
@@ -40,9 +39,10 @@ double spring_pass_scalar(int32_t n, const int32_t* __restrict ends, const doubl
     const double safe_len = len2 > 0 ? len : 1.0;
     const double raw = -(Uniform ? ku : k[s]) * (len - rest[s]) / safe_len;
     const double scale = len2 > 0 ? raw : 0.0;
-    o.fx[s] = scale * dx;
-    o.fy[s] = scale * dy;
-    o.fz[s] = scale * dz;
+    o.F[4 * s] = scale * dx;
+    o.F[4 * s + 1] = scale * dy;
+    o.F[4 * s + 2] = scale * dz;
+    o.F[4 * s + 3] = 0;
     if (len2 > o.lim2 * rest[s] * rest[s]) o.out[o.count++] = {a, b, std::sqrt(len2) / rest[s]};
     max_len2 = len2 > max_len2 ? len2 : max_len2;
   }
@@ -84,9 +84,15 @@ __attribute__((target("avx2"))) double spring_pass_avx2(int32_t n, const int32_t
     const __m256d vk = Uniform ? vku : _mm256_xor_pd(_mm256_loadu_pd(k + s), sign);  // -k
     const __m256d raw = _mm256_div_pd(_mm256_mul_pd(vk, _mm256_sub_pd(len, r)), safe_len);
     const __m256d scale = _mm256_and_pd(raw, positive);
-    _mm256_storeu_pd(o.fx + s, _mm256_mul_pd(scale, dx));
-    _mm256_storeu_pd(o.fy + s, _mm256_mul_pd(scale, dy));
-    _mm256_storeu_pd(o.fz + s, _mm256_mul_pd(scale, dz));
+    // (fx, fy, fz) of four springs transposed into four (x, y, z, 0) blocks
+    const __m256d fx = _mm256_mul_pd(scale, dx), fy = _mm256_mul_pd(scale, dy),
+                  fz = _mm256_mul_pd(scale, dz);
+    const __m256d xy_lo = _mm256_unpacklo_pd(fx, fy), xy_hi = _mm256_unpackhi_pd(fx, fy);
+    const __m256d z0_lo = _mm256_unpacklo_pd(fz, zero), z0_hi = _mm256_unpackhi_pd(fz, zero);
+    _mm256_store_pd(o.F + 4 * s, _mm256_permute2f128_pd(xy_lo, z0_lo, 0x20));
+    _mm256_store_pd(o.F + 4 * s + 4, _mm256_permute2f128_pd(xy_hi, z0_hi, 0x20));
+    _mm256_store_pd(o.F + 4 * s + 8, _mm256_permute2f128_pd(xy_lo, z0_lo, 0x31));
+    _mm256_store_pd(o.F + 4 * s + 12, _mm256_permute2f128_pd(xy_hi, z0_hi, 0x31));
     const int stretched = _mm256_movemask_pd(
         _mm256_cmp_pd(len2, _mm256_mul_pd(_mm256_mul_pd(vlim2, r), r), _CMP_GT_OQ));
     if (stretched) {
@@ -101,7 +107,7 @@ __attribute__((target("avx2"))) double spring_pass_avx2(int32_t n, const int32_t
   }
   double m[4];
   _mm256_storeu_pd(m, vmax);
-  PassOut tail_out = {o.fx + s, o.fy + s, o.fz + s, o.lim2, o.out, o.count};
+  PassOut tail_out = {o.F + 4 * s, o.lim2, o.out, o.count};
   const double tail = spring_pass_scalar<Uniform>(n - s, ends + 2 * s, rest + s,
                                                   Uniform ? k : k + s, ku, x, tail_out);
   o.count = tail_out.count;
@@ -149,25 +155,27 @@ SpringView all_springs(const Topology& topo) {
 double spring_forces(SpringView springs, const double* x, double* f, double stretch_limit,
                      SplitCandidate* out, int32_t* out_count, double* scratch,
                      int32_t scratch_capacity) {
+  (void)scratch_capacity;  // 4 x springs.count at least (the caller's sizing)
   const int32_t n = springs.count;
   const int32_t* ends = springs.ends;
   const double* rest = springs.rest;
-  const size_t cap = size_t(scratch_capacity);
-  double *fx = scratch, *fy = scratch + cap, *fz = scratch + 2 * cap;
-  PassOut o = {fx, fy, fz, out ? stretch_limit * stretch_limit : INFINITY, out, 0};
+  double* F = scratch;
+  PassOut o = {F, out ? stretch_limit * stretch_limit : INFINITY, out, 0};
   const double max_len2 = spring_pass(n, ends, rest, springs.k, springs.k_uniform, x, o);
   // Pass 2: scatter. Springs are built sorted by their first end, so runs share node a: its sum
   // stays in registers and is stored once per run, which breaks the store-to-load chain on f[a].
+  // (gather_spring_forces does the same additions in the same order, node by node.)
   int32_t s = 0;
   while (s < n) {
     const int32_t a = ends[2 * s];
     double sx = 0, sy = 0, sz = 0;
     for (; s < n && ends[2 * s] == a; ++s) {
       const int32_t b = ends[2 * s + 1];
-      sx += fx[s], sy += fy[s], sz += fz[s];
-      f[3 * b] -= fx[s];
-      f[3 * b + 1] -= fy[s];
-      f[3 * b + 2] -= fz[s];
+      const double* fs = F + 4 * s;
+      sx += fs[0], sy += fs[1], sz += fs[2];
+      f[3 * b] -= fs[0];
+      f[3 * b + 1] -= fs[1];
+      f[3 * b + 2] -= fs[2];
     }
     f[3 * a] += sx;
     f[3 * a + 1] += sy;
@@ -175,6 +183,124 @@ double spring_forces(SpringView springs, const double* x, double* f, double stre
   }
   if (out_count) *out_count = o.count;
   return max_len2;
+}
+
+double spring_pass_range(SpringView springs, int32_t s0, int32_t s1, const double* x,
+                         double stretch_limit, double* F, SplitCandidate* out, int32_t* out_count) {
+  PassOut o = {F + 4 * size_t(s0), out ? stretch_limit * stretch_limit : INFINITY, out, 0};
+  const double max_len2 =
+      spring_pass(s1 - s0, springs.ends + 2 * size_t(s0), springs.rest + s0,
+                  springs.k ? springs.k + s0 : nullptr, springs.k_uniform, x, o);
+  *out_count = o.count;
+  return max_len2;
+}
+
+namespace {
+
+// Node n's force from its row: the scatter's operations on f[n] in its order. The scatter
+// visits springs in index order; a spring whose second end is n subtracts its force from f[n],
+// and a run of consecutive springs whose first end is n adds the run's sum (begun at +0) once
+// the run ends. A row lists n's springs by index, so consecutive first-end entries whose
+// indices follow each other are one run.
+void gather_scalar(const int32_t* __restrict row, int32_t len, const double* __restrict F,
+                   double* __restrict out) {
+  double ax = 0, ay = 0, az = 0, rx = 0, ry = 0, rz = 0;
+  bool in_run = false;
+  int32_t prev = -2;
+  for (int32_t j = 0; j < len; ++j) {
+    const int32_t v = row[j];
+    if (v >= 0) {
+      if (!(in_run && v == prev + 1)) {
+        if (in_run) ax += rx, ay += ry, az += rz;
+        rx = ry = rz = 0;
+        in_run = true;
+      }
+      const double* fs = F + 4 * size_t(v);
+      rx += fs[0], ry += fs[1], rz += fs[2];
+      prev = v;
+    } else {
+      if (in_run) ax += rx, ay += ry, az += rz;
+      in_run = false;
+      const double* fs = F + 4 * size_t(~v);
+      ax -= fs[0], ay -= fs[1], az -= fs[2];
+    }
+  }
+  if (in_run) ax += rx, ay += ry, az += rz;
+  out[0] = ax, out[1] = ay, out[2] = az;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// The same with a spring's (x, y, z, 0) in one AVX register: each lane does the scalar
+// additions in their order, so the results are the scalar gather's bits.
+__attribute__((target("avx2"))) void gather_avx2(const int32_t* __restrict row, int32_t len,
+                                                 const double* __restrict F,
+                                                 double* __restrict out) {
+  __m256d acc = _mm256_setzero_pd(), run = _mm256_setzero_pd();
+  bool in_run = false;
+  int32_t prev = -2;
+  for (int32_t j = 0; j < len; ++j) {
+    const int32_t v = row[j];
+    if (v >= 0) {
+      if (!(in_run && v == prev + 1)) {
+        if (in_run) acc = _mm256_add_pd(acc, run);
+        run = _mm256_setzero_pd();
+        in_run = true;
+      }
+      run = _mm256_add_pd(run, _mm256_load_pd(F + 4 * size_t(v)));
+      prev = v;
+    } else {
+      if (in_run) acc = _mm256_add_pd(acc, run);
+      in_run = false;
+      acc = _mm256_sub_pd(acc, _mm256_load_pd(F + 4 * size_t(~v)));
+    }
+  }
+  if (in_run) acc = _mm256_add_pd(acc, run);
+  alignas(32) double a[4];
+  _mm256_store_pd(a, acc);
+  out[0] = a[0], out[1] = a[1], out[2] = a[2];
+}
+
+// A row of `lead` second-end entries, then one run of first-end springs with consecutive
+// indices (Topology::row_lead): the same additions as gather_avx2, in two loops without a test
+// per entry, whose two sums (the leading subtractions, the run) are independent chains.
+__attribute__((target("avx2"))) void gather_simple_avx2(const int32_t* __restrict row, int32_t lead,
+                                                        int32_t len, const double* __restrict F,
+                                                        double* __restrict out) {
+  __m256d acc = _mm256_setzero_pd(), run = _mm256_setzero_pd();
+  for (int32_t j = 0; j < lead; ++j)
+    acc = _mm256_sub_pd(acc, _mm256_load_pd(F + 4 * size_t(~row[j])));
+  if (lead < len) {
+    const double* r = F + 4 * size_t(row[lead]);
+    for (int32_t j = 0; j < len - lead; ++j) run = _mm256_add_pd(run, _mm256_load_pd(r + 4 * j));
+    acc = _mm256_add_pd(acc, run);
+  }
+  alignas(32) double a[4];
+  _mm256_store_pd(a, acc);
+  out[0] = a[0], out[1] = a[1], out[2] = a[2];
+}
+#endif
+
+}  // namespace
+
+void gather_spring_forces(const Topology& topo, int32_t n0, int32_t n1, const double* F,
+                          double* f) {
+  const int32_t* entries = topo.row_entries.data();
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (g_use_simd.load(std::memory_order_relaxed)) {
+    for (int32_t n = n0; n < n1; ++n) {
+      const int32_t* row = entries + topo.row_start[size_t(n)];
+      const int32_t len = topo.row_len[size_t(n)], lead = topo.row_lead[size_t(n)];
+      if (lead < 0) {
+        gather_avx2(row, len, F, f + 3 * n);
+        continue;
+      }
+      gather_simple_avx2(row, lead, len, F, f + 3 * n);
+    }
+    return;
+  }
+#endif
+  for (int32_t n = n0; n < n1; ++n)
+    gather_scalar(entries + topo.row_start[size_t(n)], topo.row_len[size_t(n)], F, f + 3 * n);
 }
 
 int32_t plastic_flow(int32_t count, const int32_t* ids, const int32_t* ends, const double* rest0,

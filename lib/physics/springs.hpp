@@ -18,8 +18,8 @@ struct SplitCandidate {
 // with each spring's own k_ij (Topology::spring_k: the paper's one k, or from the material).
 // Returns the largest squared spring length (bounds face areas for the inversion guard). When
 // out is not null, springs longer than stretch_limit x l0 (eq. 7, with l = l0) are appended to
-// out (room for every spring) and *out_count is set. scratch holds 3 x scratch_capacity doubles
-// (scratch_capacity >= springs.count).
+// out (room for every spring) and *out_count is set. scratch holds 4 x scratch_capacity doubles
+// (scratch_capacity >= springs.count), 32-byte aligned.
 struct SpringView {
   int32_t count;
   const int32_t* ends;   // (2 x count)
@@ -36,6 +36,18 @@ bool spring_simd_enabled();
 double spring_forces(SpringView springs, const double* x, double* f, double stretch_limit,
                      SplitCandidate* out, int32_t* out_count, double* scratch,
                      int32_t scratch_capacity);
+
+// The same pass in two halves that split into independent chunks (core/step.cpp runs them on
+// the world's pool), with results bit-identical to spring_forces whatever the chunks:
+// spring_pass_range writes the force on the first end of the springs [s0, s1) into F (x, y, z, 0
+// at 4 s; F 32-byte aligned, 4 x springs.count) and appends their over-stretched springs to out
+// (room for s1 - s0; NULL: fracture off), returning their largest squared length;
+// gather_spring_forces then sets f of the nodes [n0, n1) from their rows (Topology::rows, fresh:
+// refresh_rows), each node's sum in the order the scatter of spring_forces would make it.
+// The gather needs the springs of the whole topology (springs = all_springs).
+double spring_pass_range(SpringView springs, int32_t s0, int32_t s1, const double* x,
+                         double stretch_limit, double* F, SplitCandidate* out, int32_t* out_count);
+void gather_spring_forces(const Topology& topo, int32_t n0, int32_t n1, const double* F, double* f);
 
 // Plastic flow along each spring (Mueller & Gross, "Interactive virtual materials", Graphics
 // Interface 2004: elastic strain past c_yield flows into the plastic strain at the rate
@@ -88,5 +100,13 @@ struct GuardParams {
 };
 void inversion_guard(TetView tets, const GuardParams& g, const double* x, double max_len2,
                      double* f, double* scratch);
+// The guard in chunks, with inversion_guard's results: the six volumes of tets [t0, t1) into
+// vol6 (indexed by tet entry); the entries of [t0, t1) the body's longest edge cannot reject,
+// appended to out (returns how many); eq. 6 on the listed entries, in their order.
+void guard_volumes_range(TetView tets, int32_t t0, int32_t t1, const double* x, double* vol6);
+int32_t guard_flag_range(TetView tets, const GuardParams& g, int32_t t0, int32_t t1,
+                         double max_len2, const double* vol6, int32_t* out);
+void guard_apply_listed(TetView tets, const GuardParams& g, const double* x, const int32_t* list,
+                        int32_t count, const double* vol6, double* f);
 
 }  // namespace sb

@@ -3,11 +3,13 @@
 // when a body is added so a step never allocates.
 #pragma once
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "contact/fragment_contact.hpp"
 #include "contact/shapes.hpp"
 #include "mesh/topology.hpp"
+#include "parallel/pool.hpp"
 #include "physics/springs.hpp"
 #include "state/arena.hpp"
 #include "softbreak/softbreak.h"
@@ -121,6 +123,8 @@ struct sb_world {
   // --- scratch for the step: one arena sized when a body is added (core/world.cpp), lent to the
   // stages in turn (core/step.cpp); contact keeps its visit marks across steps ---
   sb::ScratchArena scratch;
+  // The threads of def.threads (core/step.cpp splits the pass over every node among them).
+  std::unique_ptr<sb::WorkerPool> pool = std::make_unique<sb::WorkerPool>();
   sb::ContactMarks contact;
   sb::FragmentContact fragments;  // fragment contact's labels, broad phase and grid
   // (tets) union-find for sb_world_fragment_count: a query of a const world, never allocating.

@@ -259,6 +259,8 @@ class World:
         second)^2 / 2.
     sleep_speed, sleep_time, sleep_margin: sleeping (0 = off): slow nodes far from tools stop
         being integrated until woken.
+    threads: threads a step uses for its pass over every node (1 = the caller's alone, 0 = one
+        per core); results are bit-identical for every count.
 
     A world owns C memory: close() (or ``with softbreak.World() as w:``) frees it now; otherwise
     it is freed when the object is collected. A closed world refuses every call (SB_ERR_NULL).
@@ -295,6 +297,7 @@ class World:
         sleep_speed: float = 0.0,
         sleep_time: float = 0.1,
         sleep_margin: float = 0.0,
+        threads: int = 1,
     ):
         self._w: Optional[int] = None
         fields = dict(locals())
@@ -793,7 +796,7 @@ def _fill_world_def(d, fields: Dict[str, object]) -> None:
             d.integrator = _enum(v, _INTEGRATORS, "integrator")
         elif f == "mass_split":
             d.mass_split = _enum(v, _MASS_SPLITS, "mass_split")
-        elif f in ("substeps", "cg_max_iterations", "max_splits_per_step", "max_nodes"):
+        elif f in ("substeps", "cg_max_iterations", "max_splits_per_step", "max_nodes", "threads"):
             d.__setattr__(f, int(v))
         elif f in ("inversion_guard", "fracture", "fragment_contact"):
             d.__setattr__(f, int(bool(v)))

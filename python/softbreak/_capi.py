@@ -45,6 +45,7 @@ class WorldDef(Structure):
         ("sleep_speed", c_double),
         ("sleep_time", c_double),
         ("sleep_margin", c_double),
+        ("threads", c_int32),
         ("internal_cookie", c_int32),
     ]
 

@@ -42,6 +42,7 @@ struct Case {
   double sleep_speed;  // 0: no sleeping
   bool fragment_contact = false;
   int warmup = 120;  // steps before measuring (the press reaches its depth at 100)
+  int threads = 1;   // sb_world_def.threads
 };
 
 // A world with the box anchored at its bottom; the sphere (if any) pressed to a fixed depth,
@@ -53,6 +54,7 @@ sb_world* make_world(const Case& c, int32_t* tool) {
   def.dt = c.integrator == SB_INTEGRATOR_EXPONENTIAL ? 0.01 : 0.001;
   def.sleep_speed = c.sleep_speed;
   def.fragment_contact = c.fragment_contact;
+  def.threads = c.threads;
   sb_world* w;
   check(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -306,6 +308,13 @@ int main(int argc, char** argv) {
        SB_INTEGRATOR_IMPLICIT_EULER, 0},
       {"20x20x10, sphere, fracture", 20, 20, 10, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
       {"40x40x20, sphere, fracture", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
+      // The pass over every node split among the world's threads (sb_world_def.threads).
+      {"paper 10x10x5, sphere, fracture, 2 threads", 10, 10, 5, true, true,
+       SB_INTEGRATOR_EXPONENTIAL, 0, false, 120, 2},
+      {"20x20x10, sphere, fracture, 2 threads", 20, 20, 10, true, true, SB_INTEGRATOR_EXPONENTIAL,
+       0, false, 120, 2},
+      {"40x40x20, sphere, fracture, 2 threads", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL,
+       0, false, 120, 2},
       {"40x40x20, sphere, fracture, sleeping", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL,
        1e-4},
       // The press of issue 15: measured after 200 steps (steps 201-300), sleep_speed 1e-3.
@@ -328,7 +337,11 @@ int main(int argc, char** argv) {
                "splits,awake_fraction\n");
   std::printf("%-44s %7s %8s %7s %10s %10s %12s %7s %6s\n", "case", "nodes", "springs", "tets",
               "us/step", "p90", "plain loop", "splits", "awake");
+  // SOFTBREAK_BENCH_ONLY=text: only the cases whose name holds it, and no split or sleep tables
+  // (a quick look at a few rows).
+  const char* only = std::getenv("SOFTBREAK_BENCH_ONLY");
   for (const Case& c : cases) {
+    if (only && c.name.find(only) == std::string::npos) continue;
     std::vector<double> per_step, p90s, base, awake;
     int64_t splits = 0;
     sb_counts counts{};
@@ -355,6 +368,10 @@ int main(int argc, char** argv) {
                 counts.nodes, counts.springs, counts.tets, m, p90, b, (long long)splits, aw);
     std::fprintf(csv, "\"%s\",%d,%d,%d,%.3f,%.3f,%.3f,%lld,%.4f\n", c.name.c_str(), counts.nodes,
                  counts.springs, counts.tets, m, p90, b, (long long)splits, aw);
+  }
+  if (only) {
+    std::fclose(csv);
+    return 0;
   }
   bench_splits(csv);
   bench_split_sleeping(csv);

@@ -19,6 +19,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <string.h>
 #include <cmocka.h>
 
 #include "softbreak/softbreak.h"
@@ -32,10 +33,12 @@ typedef struct run_result {
 } run_result;
 
 /* The paper's Fig. 5: the 10 x 10 x 5 block, bottom anchored, the default sphere from 8 cm
- * down at 2 cm/s (0.2 mm a step) for 300 steps of the default 0.01 s, fracture on. */
-static run_result paper_sphere_run(double sleep_speed) {
+ * down at 2 cm/s (0.2 mm a step) for 300 steps of the default 0.01 s, fracture on; `threads`
+ * threads a step (the results must not depend on it). */
+static run_result paper_sphere_run_threads(double sleep_speed, int32_t threads) {
   sb_world_def def = sb_default_world_def();
   def.sleep_speed = sleep_speed;
+  def.threads = threads;
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -67,6 +70,10 @@ static run_result paper_sphere_run(double sleep_speed) {
   r.sleeping = stats.sleeping_nodes;
   sb_world_destroy(w);
   return r;
+}
+
+static run_result paper_sphere_run(double sleep_speed) {
+  return paper_sphere_run_threads(sleep_speed, 1);
 }
 
 static void test_paper_sphere_hash(void** state) {
@@ -108,8 +115,106 @@ static void test_paper_sphere_hash_sleeping(void** state) {
         a.hash, (long long)a.splits);
 }
 
+/* The same committed values with the step split among 2, 3 and one thread per core (0), with
+ * sleeping off and on (the suspended step over every node is the one split among threads). */
+static void test_paper_sphere_hash_threads(void** state) {
+  (void)state;
+  const int32_t counts[] = {2, 3, 0};
+  for (size_t i = 0; i < sizeof counts / sizeof counts[0]; ++i) {
+    const run_result a = paper_sphere_run_threads(0, counts[i]);
+    if (a.hash != EXPECTED_HASH || a.splits != EXPECTED_SPLITS)
+      fail_msg("threads = %d: hash 0x%016" PRIx64 ", %lld splits, not the committed values",
+               (int)counts[i], a.hash, (long long)a.splits);
+    const run_result b = paper_sphere_run_threads(1e-3, counts[i]);
+    if (b.hash != EXPECTED_HASH_SLEEPING || b.splits != EXPECTED_SPLITS_SLEEPING)
+      fail_msg("threads = %d, sleeping: hash 0x%016" PRIx64
+               ", %lld splits, not the committed "
+               "values",
+               (int)counts[i], b.hash, (long long)b.splits);
+  }
+}
+
+/* A block large enough for many chunks of each kind (27 k springs, 20 k tets, 5 k nodes: 14, 10
+ * and 10 chunks), pressed and torn by the sphere with 1, 2 and 4 threads, and with the thread
+ * count changed every 20 steps by sb_world_set_def: one hash. */
+static uint64_t big_block_run(int32_t threads, int change_threads, int64_t* splits) {
+  sb_world_def def = sb_default_world_def();
+  def.threads = threads;
+  def.dt = 1e-3;
+  sb_world* w = NULL;
+  CHECK(sb_world_create(&def, &w));
+  sb_box_def box = sb_default_box_def();
+  box.cells[0] = 20, box.cells[1] = 20, box.cells[2] = 10;
+  box.cell_size = 0.005;
+  CHECK(sb_world_add_box(w, &box));
+  const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
+  CHECK(sb_world_anchor_region(w, lo, hi, NULL));
+  sb_tool_def tool = sb_default_tool_def();
+  tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = 0.06;
+  int32_t id = -1;
+  CHECK(sb_tool_create(w, &tool, &id));
+  for (int step = 1; step <= 160; ++step) {
+    sb_pose pose = tool.pose;
+    pose.position[2] = 0.06 - 0.0001 * step;
+    CHECK(sb_tool_set_pose(w, id, &pose));
+    CHECK(sb_world_step(w, 1));
+    if (change_threads && step % 20 == 0) {
+      sb_world_def d;
+      CHECK(sb_world_get_def(w, &d));
+      d.threads = 1 + (step / 20) % 3;
+      CHECK(sb_world_set_def(w, &d));
+    }
+  }
+  uint64_t hash = 0;
+  sb_stats stats;
+  CHECK(sb_world_state_hash(w, &hash));
+  CHECK(sb_world_get_stats(w, &stats));
+  *splits = stats.splits_total;
+  sb_world_destroy(w);
+  return hash;
+}
+
+static void test_big_block_threads(void** state) {
+  (void)state;
+  int64_t s1 = 0, s2 = 0, s4 = 0, sc = 0;
+  const uint64_t h1 = big_block_run(1, 0, &s1);
+  const uint64_t h2 = big_block_run(2, 0, &s2);
+  const uint64_t h4 = big_block_run(4, 0, &s4);
+  const uint64_t hc = big_block_run(2, 1, &sc);
+  print_message("20 x 20 x 10 block, 160 steps: hash 0x%016" PRIx64 ", %lld splits\n", h1,
+                (long long)s1);
+  assert_true(s1 > 0); /* the run tears the block: rows change under the gather */
+  assert_true(h1 == h2);
+  assert_true(h1 == h4);
+  assert_true(h1 == hc);
+  assert_true(s1 == s2 && s1 == s4 && s1 == sc);
+}
+
+/* threads out of range is refused with the field named and the world unchanged. */
+static void test_threads_refused(void** state) {
+  (void)state;
+  sb_world_def def = sb_default_world_def();
+  assert_int_equal(def.threads, 1);
+  def.threads = -1;
+  sb_world* w = NULL;
+  assert_int_equal(sb_world_create(&def, &w), SB_ERR_RANGE);
+  assert_non_null(strstr(sb_last_error(), "threads"));
+  assert_null(w);
+  def.threads = 2;
+  CHECK(sb_world_create(&def, &w));
+  sb_world_def d;
+  CHECK(sb_world_get_def(w, &d));
+  d.threads = 257;
+  assert_int_equal(sb_world_set_def(w, &d), SB_ERR_RANGE);
+  CHECK(sb_world_get_def(w, &d));
+  assert_int_equal(d.threads, 2);
+  sb_world_destroy(w);
+}
+
 int main(void) {
-  const struct CMUnitTest tests[] = {cmocka_unit_test(test_paper_sphere_hash),
-                                     cmocka_unit_test(test_paper_sphere_hash_sleeping)};
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_paper_sphere_hash), cmocka_unit_test(test_paper_sphere_hash_sleeping),
+      cmocka_unit_test(test_paper_sphere_hash_threads), cmocka_unit_test(test_big_block_threads),
+      cmocka_unit_test(test_threads_refused)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -6,7 +6,7 @@ import os
 import re
 import sys
 
-ORDER = ["base", "mesh", "physics", "contact", "state", "fracture", "query", "core", "capi",
+ORDER = ["base", "parallel", "mesh", "physics", "contact", "state", "fracture", "query", "core", "capi",
          "render"]
 # Folders beside each other in the order: neither may include the other.
 BESIDE = [{"query", "core"}, {"capi", "render"}]

@@ -150,6 +150,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(sleep_speed, "0.01", d.sleep_speed == 0.01),
     FIELD_CASE(sleep_time, "0.2", d.sleep_time == 0.2),
     FIELD_CASE(sleep_margin, "0.003", d.sleep_margin == 0.003),
+    FIELD_CASE(threads, "2", d.threads == 2),
 };
 #undef FIELD_CASE
 
