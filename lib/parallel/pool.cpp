@@ -74,6 +74,7 @@ void WorkerPool::stop_all() {
   futex_wake_all(&wake_);
   for (std::thread& t : workers_) t.join();
   workers_.clear();
+  threads_.store(1, std::memory_order_relaxed);
   stop_.store(false, std::memory_order_seq_cst);
 }
 
@@ -92,34 +93,49 @@ bool WorkerPool::set_threads(int32_t threads) {
       workers_.emplace_back([this, seen, self] { worker_main(seen, self); });
     }
   } catch (const std::system_error&) {
+    threads_.store(int32_t(workers_.size()) + 1, std::memory_order_relaxed);
     return false;
   }
+  // (read by workers still finishing a claim of the last job: they then find no chunk of it)
+  threads_.store(int32_t(workers_.size()) + 1, std::memory_order_relaxed);
   return true;
 }
 
+namespace {
+// A range's word: the job's number (24 bits), the next chunk to hand out and one past the last
+// (20 bits each), so that a claim sees all three at once.
+constexpr uint64_t kChunkMask = (uint64_t(1) << 20) - 1;
+constexpr uint32_t kJobMask = (uint32_t(1) << 24) - 1;
+uint64_t range_word(uint32_t job, uint32_t next, uint32_t end) {
+  return (uint64_t(job & kJobMask) << 40) | (uint64_t(next) << 20) | uint64_t(end);
+}
+}  // namespace
+
 int32_t WorkerPool::claim(uint32_t job, int32_t self, ChunkFn* fn, void** ctx) {
-  const int32_t threads = int32_t(workers_.size()) + 1;
+  const int32_t threads = threads_.load(std::memory_order_relaxed);
+  job &= kJobMask;
   // Its own range first (the same share of every job: the nodes it integrated are the nodes
   // whose springs it computes next, still in its cache), then what the others have not begun.
   for (int32_t k = 0; k < threads; ++k) {
-    Range& r = ranges_[(self + k) % threads];
-    uint64_t word = r.word.load(std::memory_order_acquire);
+    std::atomic<uint64_t>& r = ranges_[(self + k) % threads].word;
+    uint64_t word = r.load(std::memory_order_acquire);
     for (;;) {
-      const uint32_t of = uint32_t(word >> 32);
+      const uint32_t of = uint32_t(word >> 40);
       if (of != job) {
-        if (int32_t(of - job) > 0) return -1;  // a later job: this one is over
-        break;                                 // not yet handed out: nothing here
+        // a later job (24-bit serial numbers): this one is over; an earlier: not handed out yet
+        if (((of - job) & kJobMask) < (kJobMask >> 1)) return -1;
+        break;
       }
-      const int32_t chunk = int32_t(uint32_t(word));
-      if (chunk >= r.end.load(std::memory_order_relaxed)) break;
+      const uint32_t next = uint32_t((word >> 20) & kChunkMask), end = uint32_t(word & kChunkMask);
+      if (next >= end) break;
       // Read after the range's word (acquire: at least this job's values) and before the claim
       // (acq_rel: a later job's values are written only after every chunk of this one is
       // claimed and done, so a successful claim proves these are this job's).
       *fn = fn_.load(std::memory_order_relaxed);
       *ctx = ctx_.load(std::memory_order_relaxed);
-      if (r.word.compare_exchange_weak(word, word + 1, std::memory_order_acq_rel,
-                                       std::memory_order_acquire))
-        return chunk;
+      if (r.compare_exchange_weak(word, range_word(job, next + 1, end), std::memory_order_acq_rel,
+                                  std::memory_order_acquire))
+        return int32_t(next);
     }
   }
   return -1;
@@ -161,7 +177,7 @@ void WorkerPool::worker_main(uint32_t seen, int32_t self) {
 
 void WorkerPool::run(int32_t chunks, ChunkFn fn, void* ctx) {
   if (chunks <= 0) return;
-  if (workers_.empty() || chunks == 1) {
+  if (workers_.empty() || chunks == 1 || uint64_t(chunks) > kChunkMask) {
     for (int32_t c = 0; c < chunks; ++c) fn(ctx, c);
     return;
   }
@@ -172,11 +188,10 @@ void WorkerPool::run(int32_t chunks, ChunkFn fn, void* ctx) {
   // Thread t's share: the t-th of T contiguous pieces of the chunks (callers order chunks so
   // that a piece holds the same part of the body in every job).
   const int32_t threads = int32_t(workers_.size()) + 1;
-  for (int32_t t = 0; t < threads; ++t) {
-    const int32_t begin = int32_t(int64_t(chunks) * t / threads);
-    ranges_[t].end.store(int32_t(int64_t(chunks) * (t + 1) / threads), std::memory_order_relaxed);
-    ranges_[t].word.store((uint64_t(job_) << 32) | uint32_t(begin), std::memory_order_release);
-  }
+  for (int32_t t = 0; t < threads; ++t)
+    ranges_[t].word.store(range_word(job_, uint32_t(int64_t(chunks) * t / threads),
+                                     uint32_t(int64_t(chunks) * (t + 1) / threads)),
+                          std::memory_order_release);
   job_word_.store(job_, std::memory_order_release);  // publishes the job
   wake_.fetch_add(1, std::memory_order_seq_cst);
   if (sleepers_.load(std::memory_order_seq_cst) > 0) futex_wake_all(&wake_);

@@ -50,13 +50,13 @@ class WorkerPool {
   int32_t claim(uint32_t job, int32_t self, ChunkFn* fn, void** ctx);
   void work_on(uint32_t job, int32_t self);
 
-  std::vector<std::thread> workers_;
-  // Each thread's range of the current job's chunks: the job's number (high 32 bits of word)
-  // and the next chunk to hand out (low 32 bits) in one word, so that a thread late for one job
-  // can never take a chunk of the next; end is one past its last chunk.
+  std::vector<std::thread> workers_;  // touched by the caller alone
+  std::atomic<int32_t> threads_{1};    // workers_ and the caller, for the workers' claims
+  // Each thread's range of the current job's chunks, in one word (pool.cpp: the job's number,
+  // the next chunk, the end), so that a thread late for one job can never take a chunk of the
+  // next. (More than 2^20 chunks run on the caller alone.)
   struct alignas(64) Range {
     std::atomic<uint64_t> word{0};
-    std::atomic<int32_t> end{0};
   };
   Range ranges_[kMaxThreads];
   std::atomic<uint32_t> job_word_{0};  // the current job's number
