@@ -51,7 +51,7 @@ class WorkerPool {
   void work_on(uint32_t job, int32_t self);
 
   std::vector<std::thread> workers_;  // touched by the caller alone
-  std::atomic<int32_t> threads_{1};    // workers_ and the caller, for the workers' claims
+  std::atomic<int32_t> threads_{1};   // workers_ and the caller, for the workers' claims
   // Each thread's range of the current job's chunks, in one word (pool.cpp: the job's number,
   // the next chunk, the end), so that a thread late for one job can never take a chunk of the
   // next. (More than 2^20 chunks run on the caller alone.)
