@@ -36,6 +36,11 @@ SweptTool swept_tool(const Shape& shape, const sb_pose& pa, const sb_pose& pb, d
 // them in ascending order to out (room for n) and returns how many.
 int32_t contact_broad_phase(const SweptTool& tool, int32_t n, const uint8_t* anchored,
                             const double* x0, const double* x1, int32_t* out);
+// The same over the nodes [n0, n1) alone (a chunk of the pass over every node), the indices
+// written from out[0].
+int32_t contact_broad_phase_range(const SweptTool& tool, int32_t n0, int32_t n1,
+                                  const uint8_t* anchored, const double* x0, const double* x1,
+                                  int32_t* out);
 // The same test over the n nodes listed (the awake set), in their order.
 int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,
                                  const double* x0, const double* x1, int32_t* out);

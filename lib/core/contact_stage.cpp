@@ -1,11 +1,50 @@
 #include "core/contact_stage.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "contact/pose.hpp"
+#include "core/world.hpp"
 
 namespace sb {
+
+namespace {
+
+// The broad phase over every node in node chunks for the world's pool: each chunk lists its own
+// nodes from its first node's slot of out, and the lists are joined in chunk order (node order,
+// as one pass would list them).
+struct BroadPhase {
+  const SweptTool* tool;
+  const uint8_t* fixed;
+  const double *x0, *x1;
+  int32_t nodes;
+  int32_t* out;
+  int32_t* counts;  // (chunks)
+};
+
+void broad_phase_job(void* ctx, int32_t c) {
+  BroadPhase& p = *static_cast<BroadPhase*>(ctx);
+  const int32_t n0 = c * kNodeChunk, n1 = std::min(p.nodes, n0 + kNodeChunk);
+  p.counts[c] = contact_broad_phase_range(*p.tool, n0, n1, p.fixed, p.x0, p.x1, p.out + n0);
+}
+
+int32_t broad_phase_all_nodes(sb_world* w, const SweptTool& st, const double* x0, const double* x1,
+                              int32_t* out, int32_t* counts) {
+  const int32_t nodes = w->topo.node_count, chunks = (nodes + kNodeChunk - 1) / kNodeChunk;
+  BroadPhase p{&st, w->fixed.data(), x0, x1, nodes, out, counts};
+  w->pool->run(chunks, broad_phase_job, &p);
+  int32_t count = 0;
+  for (int32_t c = 0; c < chunks; ++c) {
+    if (counts[c] > 0 && count != c * kNodeChunk)
+      std::memmove(out + count, out + size_t(c) * kNodeChunk, sizeof(int32_t) * size_t(counts[c]));
+    count += counts[c];
+  }
+  return count;
+}
+
+}  // namespace
 
 bool tool_uses_tets(const sb_world* w, const Tool& tool) {
   if (tool.contact == SB_CONTACT_TETS) return true;
@@ -25,7 +64,8 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
   int32_t* candidates = w->scratch.take<int32_t>(n);
   int32_t* held = w->scratch.take<int32_t>(n);
   double* normals = w->scratch.take<double>(3 * n);
-  if (!candidates || !held || !normals) {
+  int32_t* chunk_counts = w->scratch.take<int32_t>(n / kNodeChunk + 1);
+  if (!candidates || !held || !normals || !chunk_counts) {
     check.scratch = false;
     return check;
   }
@@ -55,7 +95,7 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
     const int32_t near =
         w->awake_pass
             ? contact_broad_phase_list(st, w->awake.data(), w->awake_count, x0, x1, candidates)
-            : contact_broad_phase(st, topo.node_count, w->fixed.data(), x0, x1, candidates);
+            : broad_phase_all_nodes(w, st, x0, x1, candidates, chunk_counts);
     int32_t count = contact_project_nodes(st, touch2, candidates, near, x0, x1, v1, held, normals);
     if (tool_uses_tets(w, tool)) {
       if (scratch.mark == INT32_MAX) {  // wrap: clear the marks once every 2^31 uses

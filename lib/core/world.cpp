@@ -72,7 +72,8 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
                         A::need<int32_t>(chunks + node_chunks);
   const size_t integrate = A::need<StepSums>(size_t(nodes) / kNodeChunk + 1);
   const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
-  const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3);
+  const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3) +
+                         A::need<int32_t>(size_t(nodes) / kNodeChunk + 1);
   return whole_step + std::max(std::max(forces, integrate), std::max(implicit, contact));
 }
 

@@ -20,6 +20,7 @@
 #include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
 #include <BulletSoftBody/btSoftRigidDynamicsWorld.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -74,9 +75,10 @@ bool judge(const std::vector<double>& x, const std::vector<double>& v, double L,
   return std::isfinite(*speed) && *speed < 1.0;
 }
 
-sb_world* make_softbreak(const Box& b, int32_t* tool) {
+sb_world* make_softbreak(const Box& b, int32_t* tool, int32_t threads = 1) {
   sb_world_def def = sb_default_world_def();
   def.fracture = 1;
+  def.threads = threads;
   def.dt = kDt;
   sb_world* w = nullptr;
   sbb::check(sb_world_create(&def, &w), "create");
@@ -92,9 +94,12 @@ sb_world* make_softbreak(const Box& b, int32_t* tool) {
   return w;
 }
 
-Result time_softbreak(const Box& b, int repeats, int block, double* plain_us, int64_t* splits) {
+// One thread: the thread's CPU time (as Bullet's); more: wall time (the workers' time is not the
+// caller's).
+Result time_softbreak(const Box& b, int repeats, int block, double* plain_us, int64_t* splits,
+                      int32_t threads = 1) {
   int32_t tool = -1;
-  sb_world* w = make_softbreak(b, &tool);
+  sb_world* w = make_softbreak(b, &tool, threads);
   sb_pose p = sb_default_tool_def().pose;
   p.position[0] = centre(b, 0), p.position[1] = centre(b, 1);
   for (int k = 1; k <= kPress + kSettle; ++k) {
@@ -105,9 +110,13 @@ Result time_softbreak(const Box& b, int repeats, int block, double* plain_us, in
   Result r;
   std::vector<double> t;
   for (int rep = 0; rep < repeats; ++rep) {
+    const auto wall = std::chrono::steady_clock::now();
     const double a = sbb::thread_cpu_seconds();
     sbb::check(sb_world_step(w, block), "step");
-    t.push_back(1e6 * (sbb::thread_cpu_seconds() - a) / block);
+    const double cpu = sbb::thread_cpu_seconds() - a,
+                 elapsed =
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - wall).count();
+    t.push_back(1e6 * (threads == 1 ? cpu : elapsed) / block);
   }
   r.us = sbb::median(t);
   sb_counts c;
@@ -245,7 +254,7 @@ int main(int argc, char** argv) {
   std::fprintf(
       csv,
       "mesh,nodes,springs,tets,softbreak_us,softbreak_stable,softbreak_splits,plain_loop_us,"
-      "bullet1_us,bullet1_stable,bullet10_us,bullet10_stable\n");
+      "bullet1_us,bullet1_stable,bullet10_us,bullet10_stable,softbreak2_us,softbreak2_stable\n");
   std::printf("%-10s %7s %7s %7s | %11s %8s %9s | %11s %7s | %11s %7s | %7s\n", "mesh", "nodes",
               "springs", "tets", "softbreak", "splits", "plain", "bullet 1it", "stable",
               "bullet 10it", "stable", "x ahead");
@@ -260,15 +269,19 @@ int main(int argc, char** argv) {
     double plain = NAN;
     int64_t splits = 0;
     const Result sb = time_softbreak(b, repeats, block, &plain, &splits);
+    double plain2 = NAN;
+    int64_t splits2 = 0;
+    const Result sb2 = time_softbreak(b, repeats, block, &plain2, &splits2, 2);
     const Result b1 = time_bullet(b, 1, repeats, std::max(3, block / 4));
     const Result b10 = time_bullet(b, 10, repeats, std::max(3, block / 20));
     std::printf(
-        "%-10s %7d %7d %7d | %9.1f us %8lld %6.1f us | %8.1f us %7s | %8.1f us %7s | %6.1fx\n",
+        "%-10s %7d %7d %7d | %9.1f us %8lld %6.1f us | %8.1f us %7s | %8.1f us %7s | %6.1fx | 2 "
+        "threads %9.1f us\n",
         b.name, c.nodes, c.springs, c.tets, sb.us, (long long)splits, plain, b1.us,
-        b1.stable ? "yes" : "NO", b10.us, b10.stable ? "yes" : "NO", b1.us / sb.us);
-    std::fprintf(csv, "%s,%d,%d,%d,%.3f,%d,%lld,%.3f,%.3f,%d,%.3f,%d\n", b.name, c.nodes, c.springs,
-                 c.tets, sb.us, sb.stable ? 1 : 0, (long long)splits, plain, b1.us,
-                 b1.stable ? 1 : 0, b10.us, b10.stable ? 1 : 0);
+        b1.stable ? "yes" : "NO", b10.us, b10.stable ? "yes" : "NO", b1.us / sb.us, sb2.us);
+    std::fprintf(csv, "%s,%d,%d,%d,%.3f,%d,%lld,%.3f,%.3f,%d,%.3f,%d,%.3f,%d\n", b.name, c.nodes,
+                 c.springs, c.tets, sb.us, sb.stable ? 1 : 0, (long long)splits, plain, b1.us,
+                 b1.stable ? 1 : 0, b10.us, b10.stable ? 1 : 0, sb2.us, sb2.stable ? 1 : 0);
     std::fflush(stdout);
   }
   std::fclose(csv);

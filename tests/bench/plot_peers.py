@@ -25,6 +25,8 @@ nodes = [int(r["nodes"]) for r in rows]
 
 SERIES = [
     ("softbreak, 1 thread", "softbreak_us", "softbreak_stable", dict(color="tab:blue", marker="o")),
+    ("softbreak, 2 threads (wall time)", "softbreak2_us", "softbreak2_stable",
+     dict(color="tab:green", marker="s")),
     ("plain spring loop (no contact, no fracture)", "plain_loop_us", None,
      dict(color="gray", marker=".", linestyle="--")),
     ("Bullet btSoftBody, 1 iteration", "bullet1_us", "bullet1_stable", dict(color="tab:red", marker="^")),
@@ -33,6 +35,8 @@ SERIES = [
 ]
 fig, ax = plt.subplots(figsize=(7, 5))
 for label, col, stable_col, style in SERIES:
+    if col not in rows[0]:  # a CSV from before the column
+        continue
     us = [float(r[col]) for r in rows]
     ax.plot(nodes, us, label=label, **style)
     if stable_col:
