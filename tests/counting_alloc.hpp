@@ -21,6 +21,13 @@ inline void* counted_malloc(size_t n) noexcept {
 }
 }  // namespace sbt
 
+// These operators pair malloc with free by design; GCC 11+ (at -O2 -g) sees the replaced new
+// inlined into a delete and reports a mismatch that is not one.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 void* operator new(size_t n) {
   if (void* p = sbt::counted_malloc(n)) return p;
   throw std::bad_alloc();
@@ -53,3 +60,7 @@ void operator delete(void* p, const std::nothrow_t&) noexcept {
 void operator delete[](void* p, const std::nothrow_t&) noexcept {
   std::free(p);
 }
+
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11
+#pragma GCC diagnostic pop
+#endif

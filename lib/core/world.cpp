@@ -80,7 +80,7 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
 // Bytes of the per-node, per-spring and per-tet buffers world_add_mesh sizes (a lower bound).
 double world_bytes_needed(int64_t nodes, int64_t springs, int64_t tets) {
   // state, lists, flags, the gather's rows
-  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 6 + 4 * 6 + 1;
+  const double per_node = 8.0 * (6 * 3 + 2 + kCoefPerNode) + 4 * 13 + 6 + 4 * 8 + 1;
   // topology, the gather's rows (3 entries a spring), active list
   const double per_spring = 4 * 2 + 8 + 4 + 8 + 4 * 4 + 4 * 3 + 4 * 2 + 8 + 8 + 4;
   // corners, masses, rest heights, shares of k, contact marks, fragment queries

@@ -60,7 +60,7 @@ bool Topology::write_row(int32_t n) {
     if (int64_t(row_used) + cap > int64_t(row_entries.size())) return false;
     row_start[size_t(n)] = row_used;
     row_cap[size_t(n)] = int32_t(cap);
-    row_used += int32_t(cap);
+    row_used += cap;
   }
   int32_t* row = &row_entries[size_t(row_start[size_t(n)])];
   int32_t len = 0;

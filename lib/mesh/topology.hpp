@@ -65,7 +65,8 @@ struct Topology {
   // A change of a node's springs marks its row (O(1)); refresh_rows() rewrites the marked rows
   // before the next gather (O(degree) each, into the room kept: never an allocation), or all
   // rows when the room is used up or a body was added.
-  std::vector<int32_t> row_start, row_len, row_cap;  // (node_capacity)
+  std::vector<int64_t> row_start;         // (node_capacity) first entry
+  std::vector<int32_t> row_len, row_cap;  // (node_capacity)
   // (node_capacity) how many second-end entries lead the row when the rest of it is one run of
   // first-end springs with consecutive indices (the form every row of a body as built has, and
   // most keep: the gather then needs no test per entry); -1 for any other row.

@@ -92,7 +92,7 @@ bool WorkerPool::set_threads(int32_t threads) {
       const int32_t self = int32_t(workers_.size()) + 1;
       workers_.emplace_back([this, seen, self] { worker_main(seen, self); });
     }
-  } catch (const std::system_error&) {
+  } catch (...) {  // std::system_error, or std::bad_alloc from the vector or the thread's state
     threads_.store(int32_t(workers_.size()) + 1, std::memory_order_relaxed);
     return false;
   }
@@ -102,31 +102,30 @@ bool WorkerPool::set_threads(int32_t threads) {
 }
 
 namespace {
-// A range's word: the job's number (24 bits), the next chunk to hand out and one past the last
-// (20 bits each), so that a claim sees all three at once.
-constexpr uint64_t kChunkMask = (uint64_t(1) << 20) - 1;
-constexpr uint32_t kJobMask = (uint32_t(1) << 24) - 1;
+// A range's word: the job's number (32 bits), the next chunk to hand out and one past the last
+// (16 bits each), so that a claim sees all three at once. (A claim confused by the job number
+// wrapping would need one thread stalled for 2^32 jobs, weeks at 1 kHz.)
+constexpr uint64_t kChunkMask = (uint64_t(1) << 16) - 1;
 uint64_t range_word(uint32_t job, uint32_t next, uint32_t end) {
-  return (uint64_t(job & kJobMask) << 40) | (uint64_t(next) << 20) | uint64_t(end);
+  return (uint64_t(job) << 32) | (uint64_t(next) << 16) | uint64_t(end);
 }
 }  // namespace
 
 int32_t WorkerPool::claim(uint32_t job, int32_t self, ChunkFn* fn, void** ctx) {
   const int32_t threads = threads_.load(std::memory_order_relaxed);
-  job &= kJobMask;
   // Its own range first (the same share of every job: the nodes it integrated are the nodes
   // whose springs it computes next, still in its cache), then what the others have not begun.
   for (int32_t k = 0; k < threads; ++k) {
     std::atomic<uint64_t>& r = ranges_[(self + k) % threads].word;
     uint64_t word = r.load(std::memory_order_acquire);
     for (;;) {
-      const uint32_t of = uint32_t(word >> 40);
+      const uint32_t of = uint32_t(word >> 32);
       if (of != job) {
-        // a later job (24-bit serial numbers): this one is over; an earlier: not handed out yet
-        if (((of - job) & kJobMask) < (kJobMask >> 1)) return -1;
+        // a later job (serial numbers): this one is over; an earlier: not handed out yet
+        if (int32_t(of - job) > 0) return -1;
         break;
       }
-      const uint32_t next = uint32_t((word >> 20) & kChunkMask), end = uint32_t(word & kChunkMask);
+      const uint32_t next = uint32_t((word >> 16) & kChunkMask), end = uint32_t(word & kChunkMask);
       if (next >= end) break;
       // Read after the range's word (acquire: at least this job's values) and before the claim
       // (acq_rel: a later job's values are written only after every chunk of this one is
@@ -187,7 +186,7 @@ void WorkerPool::run(int32_t chunks, ChunkFn fn, void* ctx) {
   done_.store(0, std::memory_order_relaxed);
   // Thread t's share: the t-th of T contiguous pieces of the chunks (callers order chunks so
   // that a piece holds the same part of the body in every job).
-  const int32_t threads = int32_t(workers_.size()) + 1;
+  const int32_t threads = threads_.load(std::memory_order_relaxed);  // the claims' count
   for (int32_t t = 0; t < threads; ++t)
     ranges_[t].word.store(range_word(job_, uint32_t(int64_t(chunks) * t / threads),
                                      uint32_t(int64_t(chunks) * (t + 1) / threads)),

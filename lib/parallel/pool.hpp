@@ -28,7 +28,8 @@ class WorkerPool {
 
   // Threads a step uses, the caller's included: 1 = no worker. `threads` 0 means one per core.
   // Starts or stops workers to match (may allocate and create threads: never call in a step).
-  // Returns false when a thread cannot be created; the pool then keeps the workers it had.
+  // Returns false when a thread cannot be created; the pool then has the workers it could start
+  // (results never depend on how many).
   bool set_threads(int32_t threads);
   int32_t threads() const { return int32_t(workers_.size()) + 1; }
 
@@ -54,7 +55,7 @@ class WorkerPool {
   std::atomic<int32_t> threads_{1};   // workers_ and the caller, for the workers' claims
   // Each thread's range of the current job's chunks, in one word (pool.cpp: the job's number,
   // the next chunk, the end), so that a thread late for one job can never take a chunk of the
-  // next. (More than 2^20 chunks run on the caller alone.)
+  // next. (A job of more than 65535 chunks runs on the caller alone.)
   struct alignas(64) Range {
     std::atomic<uint64_t> word{0};
   };

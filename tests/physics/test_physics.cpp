@@ -33,7 +33,7 @@ struct TwoNode {
     std::vector<double> jac(6), s[5];
     for (auto& a : s) a.resize(6);
     double* scratch[5] = {s[0].data(), s[1].data(), s[2].data(), s[3].data(), s[4].data()};
-    double scratch4[4];
+    alignas(32) double scratch4[4];
     const int steps = int(std::llround(T / h));
     for (int n = 0; n < steps; ++n) {
       std::fill(f.begin(), f.end(), 0.0);
