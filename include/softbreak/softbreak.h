@@ -158,10 +158,11 @@ typedef struct sb_world_def {
   double sleep_time;   /* seconds a node must stay quiet before it sleeps (0.1) */
   double sleep_margin; /* distance from a tool's bounds that keeps nodes awake; 0 = 2 median
                           rest edges (0) */
-  /* threads a step uses for its pass over every node (springs, inversion guard, integration),
-     the caller's thread included: 1 = none besides it, 0 = one per core this process may use,
-     at most 256. Results are bit-identical for every count. The pass over the awake set
-     (sleeping), implicit Euler, contact and fracture run on the caller's thread. (1) */
+  /* threads a step uses for its pass over every node (springs, inversion guard, integration,
+     contact's broad phase), the caller's thread included: 1 = none besides it, 0 = one per core
+     this process may use, at most 256. Results are bit-identical for every count. The pass over
+     the awake set (sleeping), implicit Euler, contact's projection and fracture run on the
+     caller's thread. The workers are started by sb_world_create / sb_world_set_def. (1) */
   int32_t threads;
   int32_t internal_cookie; /* set by sb_default_world_def(); do not touch */
 } sb_world_def;
