@@ -131,6 +131,7 @@ constexpr WorldField kWorldFields[] = {
     SB_WORLD_FIELD(sleep_time, Number),
     SB_WORLD_FIELD(sleep_margin, Number),
     SB_WORLD_FIELD(threads, Integer),
+    SB_WORLD_FIELD(guard_ramp, Number),
 };
 #undef SB_WORLD_FIELD
 

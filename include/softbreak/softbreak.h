@@ -164,6 +164,10 @@ typedef struct sb_world_def {
      the awake set (sleeping), implicit Euler, contact's projection and fracture run on the
      caller's thread. The workers are started by sb_world_create / sb_world_set_def. (1) */
   int32_t threads;
+  /* the inversion guard's force against the node's distance d from the face's plane: 0 = eq. 6's
+     step (f_a0 for d <= d0, nothing above); r in (0, 1] = continuous in position, rising
+     linearly from 0 at d = d0 to f_a0 at d = d0 (1 - r) and f_a0 below (0) */
+  double guard_ramp;
   int32_t internal_cookie; /* set by sb_default_world_def(); do not touch */
 } sb_world_def;
 

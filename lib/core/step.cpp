@@ -70,8 +70,10 @@ GuardParams guard_params(const sb_world* w) {
   const bool per_tet = topo.material_springs;
   return GuardParams{w->def.guard_distance,
                      per_tet ? w->def.guard_force : w->def.guard_force * w->def.spring_k,
-                     per_tet ? topo.tet_k.data() : nullptr, topo.tet_rest_height.data(),
-                     topo.tet_max_height.data()};
+                     per_tet ? topo.tet_k.data() : nullptr,
+                     topo.tet_rest_height.data(),
+                     topo.tet_max_height.data(),
+                     w->def.guard_ramp};
 }
 
 // The pass over every node in chunks for the world's pool (one thread runs them in turn). Each

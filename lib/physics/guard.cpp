@@ -106,7 +106,8 @@ void guard_tet(TetView tets, const GuardParams& g, const double* x, int32_t t, d
     if (!(len > 0)) continue;  // collapsed face: no normal to push along
     nx /= len, ny /= len, nz /= len;
     const double d = -((p[0] - a[0]) * nx + (p[1] - a[1]) * ny + (p[2] - a[2]) * nz);
-    if (d > g.rel_distance * h) continue;
+    const double d0 = g.rel_distance * h;
+    if (d > d0) continue;
     // The pair of forces acts along the line from p to q, the point of the face closest to p:
     // on p away from q (towards q when p has passed through the plane, d < 0), the opposite
     // on the face at q with q's barycentric weights. Equal, opposite and on one line, so the
@@ -127,7 +128,10 @@ void guard_tet(TetView tets, const GuardParams& g, const double* x, int32_t t, d
       ex = -nx, ey = -ny, ez = -nz;
     }
     // f_a0 of eq. 6 for this face (the product as before when every spring has one k)
-    const double fa0 = (g.tet_k ? g.force_per_height * g.tet_k[id] : g.force_per_height) * h;
+    double fa0 = (g.tet_k ? g.force_per_height * g.tet_k[id] : g.force_per_height) * h;
+    // The ramp makes the force continuous in p's position (eq. 6's step at d0 is not): linear
+    // from 0 at d0 to f_a0 at d0 (1 - r). d > d0 (1 - r) >= 0 here, so d0 > 0.
+    if (g.ramp > 0 && d > d0 * (1 - g.ramp)) fa0 *= (d0 - d) / (g.ramp * d0);
     const double fx = fa0 * ex, fy = fa0 * ey, fz = fa0 * ez;
     f[3 * ip] += fx;
     f[3 * ip + 1] += fy;

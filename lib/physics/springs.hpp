@@ -97,6 +97,7 @@ struct GuardParams {
   const double* tet_k;        // (tets) per-tet stiffness multiplying force_per_height, or NULL
   const double* rest_height;  // (4 x tets) Topology::tet_rest_height
   const double* max_height;   // (tets) Topology::tet_max_height
+  double ramp = 0;            // 0: eq. 6's step at d0; r > 0: 0 at d0 rising to f_a0 at d0 (1 - r)
 };
 void inversion_guard(TetView tets, const GuardParams& g, const double* x, double max_len2,
                      double* f, double* scratch);

@@ -261,6 +261,8 @@ class World:
         being integrated until woken.
     threads: threads a step uses for its pass over every node (1 = the caller's alone, 0 = one
         per core); results are bit-identical for every count.
+    guard_ramp: 0 = the guard's force is eq. 6's step at guard_distance; r in (0, 1] = it rises
+        linearly from 0 there to its full value at (1 - r) x guard_distance (continuous).
 
     A world owns C memory: close() (or ``with softbreak.World() as w:``) frees it now; otherwise
     it is freed when the object is collected. A closed world refuses every call (SB_ERR_NULL).
@@ -298,6 +300,7 @@ class World:
         sleep_time: float = 0.1,
         sleep_margin: float = 0.0,
         threads: int = 1,
+        guard_ramp: float = 0.0,
     ):
         self._w: Optional[int] = None
         fields = dict(locals())

@@ -46,6 +46,7 @@ class WorldDef(Structure):
         ("sleep_time", c_double),
         ("sleep_margin", c_double),
         ("threads", c_int32),
+        ("guard_ramp", c_double),
         ("internal_cookie", c_int32),
     ]
 

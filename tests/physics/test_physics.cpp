@@ -1,5 +1,7 @@
 // Physics: each integrator against the analytic damped two-node spring (convergence order),
 // stability limits with rollback, momentum conservation, the inversion guard, determinism.
+#include <cstring>
+
 #include "mesh/mesh_data.hpp"
 #include "mesh/topology.hpp"
 #include "physics/integrators.hpp"
@@ -321,6 +323,47 @@ static void test_guard_scales_with_each_tet(void**) {
   }
 }
 
+// guard_ramp: the force on the corner tet's node 3 (face 012 at height h = 1 cm, d0 = 1 mm)
+// rises linearly from 0 at d0 to f_a0 = k h at d0 (1 - r) and stays f_a0 below; r = 0 is eq. 6's
+// step. Through the API, a ramp outside [0, 1] is refused naming the field.
+static void test_guard_ramp_continuous_in_position(void**) {
+  const double k = 30, h = 0.01, fa0 = k * h;
+  // node 0's rest height over face 123 made tiny, so that its own guard stays off however flat
+  // the tet gets and node 3's force is its face's alone
+  const double heights[4] = {1e-9, h, h, h}, hmax = h;
+  const int32_t c[4] = {0, 1, 2, 3};
+  const sb::TetView tets{1, c, nullptr};
+  auto push = [&](double ramp, double d) {
+    const double x[12] = {0, 0, 0, h, 0, 0, 0, h, 0, 0, 0, d};
+    const sb::GuardParams g{0.1, k, nullptr, heights, &hmax, ramp};
+    double f[12] = {}, scratch[1];
+    sb::inversion_guard(tets, g, x, 1e30, f, scratch);
+    return f[11];
+  };
+  const double d0 = 0.1 * h;
+  assert_true(push(0, d0) == fa0);  // the step: full at d0, nothing just above
+  assert_true(push(0, d0 * 1.0001) == 0);
+  for (double r : {0.25, 0.5, 1.0}) {
+    assert_true(push(r, d0 * 1.0001) == 0);
+    assert_true(std::fabs(push(r, d0 * (1 - 0.5 * r)) - 0.5 * fa0) < 1e-12 * fa0);
+    assert_true(std::fabs(push(r, d0 * (1 - 0.25 * r)) - 0.25 * fa0) < 1e-12 * fa0);
+    if (r < 1) assert_true(push(r, d0 * (1 - r) * 0.999) == fa0);  // full below the ramp
+    // continuous: no jump larger than the slope allows over a small move anywhere in [0, d0]
+    double worst = 0;
+    for (int j = 1; j <= 1000; ++j)
+      worst = std::max(worst, std::fabs(push(r, d0 * (j + 1) / 1000) - push(r, d0 * j / 1000)));
+    assert_true(worst <= 1.0001 * fa0 / (1000 * r));
+  }
+  for (double bad : {-0.1, 1.5, std::nan("")}) {
+    sb_world_def def = sb_default_world_def();
+    def.guard_ramp = bad;
+    sb_world* w = nullptr;
+    assert_int_equal(sb_world_create(&def, &w), SB_ERR_INVALID);
+    assert_null(w);
+    assert_non_null(std::strstr(sb_last_error(), "guard_ramp"));
+  }
+}
+
 // A free body crushed flat while it spins: the guard pushes hundreds of faces, and with the
 // reaction on the face at the point closest to the pushed node (one line of action), the guard
 // keeps linear and angular momentum, as the springs do. Symplectic Euler keeps both exactly for
@@ -616,6 +659,7 @@ int main(void) {
       cmocka_unit_test(test_inversion_guard_uninverts),
       cmocka_unit_test(test_guard_scales_with_each_tet),
       cmocka_unit_test(test_guard_keeps_angular_momentum),
+      cmocka_unit_test(test_guard_ramp_continuous_in_position),
       cmocka_unit_test(test_scratch_arena),
       cmocka_unit_test(test_failed_add_leaves_the_world_as_it_was),
       cmocka_unit_test(test_paper_block_settles_under_gravity),

@@ -151,6 +151,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(sleep_time, "0.2", d.sleep_time == 0.2),
     FIELD_CASE(sleep_margin, "0.003", d.sleep_margin == 0.003),
     FIELD_CASE(threads, "2", d.threads == 2),
+    FIELD_CASE(guard_ramp, "0.5", d.guard_ramp == 0.5),
 };
 #undef FIELD_CASE
 
