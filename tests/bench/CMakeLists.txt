@@ -55,3 +55,10 @@ if(SOFTBREAK_BUILD_SERVER)
   target_include_directories(bench_multirate PRIVATE ${PROJECT_SOURCE_DIR}/server)
   target_compile_definitions(bench_multirate PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# The tool's force tick to tick while the paper's scenes break the block, for each inversion
+# guard ramp, and what the worst ticks are made of (reads the world's internals):
+#   bench_continuity --csv results/bench_continuity.csv --worst 5
+add_executable(bench_continuity bench_continuity.cpp)
+target_link_libraries(bench_continuity PRIVATE softbreak_static softbreak_warnings)
+target_include_directories(bench_continuity PRIVATE ${PROJECT_SOURCE_DIR}/lib)

@@ -15,7 +15,8 @@
  * split; and the contact count grows by no more than the nodes the last tick split (each split
  * of a held node adds its copy) plus two. Later, while the tool tears through material that
  * has broken into single tets, the change at split ticks reaches 7 to 9.5x the median (README,
- * "Decisions"): not asserted here. */
+ * "Decisions"; tests/bench/bench_continuity measures it, with the guard's ramp and without the
+ * guard): not asserted here. */
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
