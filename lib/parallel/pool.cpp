@@ -26,7 +26,8 @@ inline void cpu_relax() {
 
 // How long a worker spins for the next job before it sleeps: the jobs of one step follow each
 // other within microseconds; a worker still spinning when the step ends costs a core for this
-// long (about 100 µs of pauses here), then sleeps until the next step.
+// long (about 50 µs here: a pause takes 11 to 12 ns on these machines), then sleeps until the
+// next step.
 constexpr int kSpinBeforeSleep = 4000;
 // How long the caller spins for a chunk a worker holds before it also yields the core (a worker
 // descheduled mid-chunk can only finish when it runs again).

@@ -800,7 +800,11 @@ def _fill_world_def(d, fields: Dict[str, object]) -> None:
         elif f == "mass_split":
             d.mass_split = _enum(v, _MASS_SPLITS, "mass_split")
         elif f in ("substeps", "cg_max_iterations", "max_splits_per_step", "max_nodes", "threads"):
-            d.__setattr__(f, int(v))
+            n = int(v)
+            # an int32_t in the C struct: ctypes would keep the low 32 bits of a larger value
+            if not -(2**31) <= n < 2**31:
+                raise ValueError(f"{f} = {n} does not fit the C field (a 32-bit integer)")
+            d.__setattr__(f, n)
         elif f in ("inversion_guard", "fracture", "fragment_contact"):
             d.__setattr__(f, int(bool(v)))
         else:

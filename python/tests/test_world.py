@@ -283,6 +283,13 @@ def test_python_side_checks():
         w.add_mesh(np.zeros((4, 3)), [[0, 1, 2, 2**40]])
     with pytest.raises(TypeError):
         softbreak.World(no_such_field=1)
+    # an int32 field given a value it cannot hold is refused by name, not wrapped (2**32 + 2
+    # would reach the library as 2)
+    with pytest.raises(ValueError, match="threads"):
+        softbreak.World(threads=2**32 + 2)
+    with pytest.raises(softbreak.Error) as e:
+        softbreak.World(threads=-1)
+    assert e.value.status_name == "SB_ERR_RANGE" and "threads" in e.value.message
 
 
 def test_unstable_step_raises_and_rolls_back():
