@@ -240,6 +240,28 @@ static void test_paper_cylinder(void**) {
   check_paper_scene("paper-cylinder.json");
 }
 
+// The scene's "threads" splits the step among the world's pool: the paper sphere scene run by
+// the server with 1 and 3 threads ends in one state hash (and split count).
+static void test_threads_same_hash(void**) {
+  std::ifstream in(SB_SOURCE_DIR "/server/scenes/paper-sphere.json");
+  nlohmann::json scene = nlohmann::json::parse(in);
+  std::string hash[2];
+  int splits[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    scene["world"]["threads"] = k == 0 ? 1 : 3;
+    const std::string path = write_scene(scene.dump());
+    const Run r = run_server("--offline --scene " + path);
+    unlink(path.c_str());
+    if (r.status != 0) fail_msg("threads %d: exit %d: %s", k == 0 ? 1 : 3, r.status, r.err.c_str());
+    const nlohmann::json j = last_json_line(r.out);
+    hash[k] = j["state_hash"].get<std::string>();
+    splits[k] = j["splits"].get<int>();
+  }
+  assert_true(splits[0] > 0);
+  assert_int_equal(splits[0], splits[1]);
+  assert_string_equal(hash[0].c_str(), hash[1].c_str());
+}
+
 // The sphere press in material mode on the uniform block and on the graded Gmsh blocks
 // (tests/data/graded): each loads its mesh, breaks under the sphere and keeps its mass exactly
 // (the paper block's 7.26 kg, from the density over its 5e-4 m^3).
@@ -434,13 +456,14 @@ static void test_vtk_frames(void**) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_paper_sphere),     cmocka_unit_test(test_paper_cylinder),
-      cmocka_unit_test(test_bad_scenes),       cmocka_unit_test(test_step_count),
-      cmocka_unit_test(test_integer_fields),   cmocka_unit_test(test_waypoint_orientation),
-      cmocka_unit_test(test_server_section),   cmocka_unit_test(test_name_escaped),
-      cmocka_unit_test(test_sleep_fields),     cmocka_unit_test(test_world_fields),
-      cmocka_unit_test(test_integrator_names), cmocka_unit_test(test_vtk_frames),
-      cmocka_unit_test(test_material_scenes),  cmocka_unit_test(test_big_scene),
+      cmocka_unit_test(test_paper_sphere),      cmocka_unit_test(test_paper_cylinder),
+      cmocka_unit_test(test_bad_scenes),        cmocka_unit_test(test_step_count),
+      cmocka_unit_test(test_integer_fields),    cmocka_unit_test(test_waypoint_orientation),
+      cmocka_unit_test(test_server_section),    cmocka_unit_test(test_name_escaped),
+      cmocka_unit_test(test_sleep_fields),      cmocka_unit_test(test_world_fields),
+      cmocka_unit_test(test_integrator_names),  cmocka_unit_test(test_vtk_frames),
+      cmocka_unit_test(test_material_scenes),   cmocka_unit_test(test_big_scene),
+      cmocka_unit_test(test_threads_same_hash),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
