@@ -206,6 +206,11 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
 // stage alone. False when the scratch arena is too small (a sizing bug).
 bool stage_forces(sb_world* w, const double* x, StepScratch& step) {
   if (!w->awake_pass) return stage_forces_all_nodes(w, x, step);
+  // Over the awake set, on the caller's thread. Tried on the pool (the listed springs and tets in
+  // chunks, the scatter and the guard's tets serial, the integrator and the broad phase over the
+  // awake list in chunks: the same bits), 2 threads made the 40x40x20 press 1.7x slower at 5 %
+  // awake (a 60 µs step) and 0.9x at 14 % (bench_step): the awake list is in no spatial order,
+  // so no thread's share of one job is its share of the next.
   const Topology& topo = w->topo;
   const ScratchScope scope(w->scratch);
   double* spring_scratch = w->scratch.take<double>(4 * size_t(topo.spring_capacity));
