@@ -323,6 +323,15 @@ sb_status sb_world_set_def(sb_world* world, const sb_world_def* def) {
                   "is as it was",
                   def->threads);
     }
+    // Only the thread count changed: the physics is the same, so nothing is woken or
+    // recomputed, and the run goes on to the bit as with the old count. (Compared as bytes: a
+    // def whose padding differs takes the path of any other change, which is only slower.)
+    sb_world_def same = o;
+    same.threads = def->threads;
+    if (std::memcmp(&same, def, sizeof same) == 0) {
+      world->def.threads = def->threads;
+      return SB_OK;
+    }
     world->def = *def;
     sleep_wake_all(world);  // new parameters: every node is judged again
     world_refresh_constants(world);

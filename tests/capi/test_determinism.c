@@ -38,7 +38,8 @@ typedef struct run_result {
 static run_result paper_sphere_run_threads(double sleep_speed, int32_t threads) {
   sb_world_def def = sb_default_world_def();
   def.sleep_speed = sleep_speed;
-  def.threads = threads;
+  const int change_threads = threads < 0; /* -1: 1, 2, 3 threads in turn, 20 steps each */
+  def.threads = change_threads ? 1 : threads;
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
@@ -59,6 +60,12 @@ static run_result paper_sphere_run_threads(double sleep_speed, int32_t threads) 
     CHECK(sb_world_step(w, 1));
     CHECK(sb_world_get_stats(w, &stats));
     if (stats.sleeping_nodes > r.most_asleep) r.most_asleep = stats.sleeping_nodes;
+    if (change_threads && step % 20 == 0) {
+      sb_world_def d;
+      CHECK(sb_world_get_def(w, &d));
+      d.threads = 1 + (step / 20) % 3;
+      CHECK(sb_world_set_def(w, &d));
+    }
   }
   sb_counts counts;
   CHECK(sb_world_get_stats(w, &stats));
@@ -115,11 +122,13 @@ static void test_paper_sphere_hash_sleeping(void** state) {
         a.hash, (long long)a.splits);
 }
 
-/* The same committed values with the step split among 2, 3 and one thread per core (0), with
- * sleeping off and on (the suspended step over every node is the one split among threads). */
+/* The same committed values with the step split among 2, 3 and one thread per core (0), and
+ * with the count changed every 20 steps by sb_world_set_def (a change of the thread count alone
+ * wakes no sleeper), with sleeping off and on (the suspended step over every node is the one
+ * split among threads). */
 static void test_paper_sphere_hash_threads(void** state) {
   (void)state;
-  const int32_t counts[] = {2, 3, 0};
+  const int32_t counts[] = {2, 3, 0, -1}; /* -1: the count changed every 20 steps */
   for (size_t i = 0; i < sizeof counts / sizeof counts[0]; ++i) {
     const run_result a = paper_sphere_run_threads(0, counts[i]);
     if (a.hash != EXPECTED_HASH || a.splits != EXPECTED_SPLITS)
