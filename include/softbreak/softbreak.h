@@ -191,7 +191,10 @@ SB_API sb_status sb_world_get_def(const sb_world* world, sb_world_def* out_def);
  * guard and fracture switches. Node masses and capacity cannot change; those fields must be
  * equal to the current ones, and so must youngs_modulus and poisson_ratio once a body exists
  * (its springs were made from them; spring_k changes every spring only in the paper's mode).
- * (never allocates: the step's scratch, substep copies included, is reserved with each body) */
+ * A change wakes every sleeping node, except a change of `threads` alone, which leaves the
+ * state and the results as they were.
+ * (never allocates: the step's scratch, substep copies included, is reserved with each body;
+ * a new `threads` starts or stops worker threads) */
 SB_API sb_status sb_world_set_def(sb_world* world, const sb_world_def* def);
 
 /* ============================================================================================
