@@ -32,30 +32,44 @@ typedef struct run_result {
   int32_t nodes, fragments, sleeping, most_asleep;
 } run_result;
 
-/* The paper's Fig. 5: the 10 x 10 x 5 block, bottom anchored, the default sphere from 8 cm
- * down at 2 cm/s (0.2 mm a step) for 300 steps of the default 0.01 s, fracture on; `threads`
- * threads a step (the results must not depend on it). */
-static run_result paper_sphere_run_threads(double sleep_speed, int32_t threads) {
+/* A block, bottom anchored, pressed by the default sphere from its middle, z0 above, down by
+ * `drop` a step for `steps` steps, fracture on. */
+typedef struct press_scene {
+  int32_t cells[3];
+  double cell_size, dt, z0, drop;
+  int steps;
+} press_scene;
+
+/* The paper's Fig. 5: the 10 x 10 x 5 block, the sphere from 8 cm down at 2 cm/s (0.2 mm a step)
+ * for 300 steps of the default 0.01 s. */
+static const press_scene kPaperSphere = {{10, 10, 5}, 0.01, 0.01, 0.08, 0.0002, 300};
+
+/* The scene with `threads` threads a step (the results must not depend on it); with
+ * change_threads the count goes 1, 2, 3 in turn every 20 steps (sb_world_set_def). */
+static run_result press_run(const press_scene* sc, double sleep_speed, int32_t threads,
+                            int change_threads) {
   sb_world_def def = sb_default_world_def();
   def.sleep_speed = sleep_speed;
-  const int change_threads = threads < 0; /* -1: 1, 2, 3 threads in turn, 20 steps each */
-  def.threads = change_threads ? 1 : threads;
+  def.threads = threads;
+  def.dt = sc->dt;
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
   sb_box_def box = sb_default_box_def();
+  for (int a = 0; a < 3; ++a) box.cells[a] = sc->cells[a];
+  box.cell_size = sc->cell_size;
   CHECK(sb_world_add_box(w, &box));
   const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
   CHECK(sb_world_anchor_region(w, lo, hi, NULL));
   sb_tool_def tool = sb_default_tool_def();
-  tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = 0.08;
+  tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = sc->z0;
   int32_t id = -1;
   CHECK(sb_tool_create(w, &tool, &id));
   run_result r;
   sb_stats stats;
   r.most_asleep = 0;
-  for (int step = 1; step <= 300; ++step) {
+  for (int step = 1; step <= sc->steps; ++step) {
     sb_pose pose = tool.pose;
-    pose.position[2] = 0.08 - 0.0002 * step;
+    pose.position[2] = sc->z0 - sc->drop * step;
     CHECK(sb_tool_set_pose(w, id, &pose));
     CHECK(sb_world_step(w, 1));
     CHECK(sb_world_get_stats(w, &stats));
@@ -80,7 +94,7 @@ static run_result paper_sphere_run_threads(double sleep_speed, int32_t threads) 
 }
 
 static run_result paper_sphere_run(double sleep_speed) {
-  return paper_sphere_run_threads(sleep_speed, 1);
+  return press_run(&kPaperSphere, sleep_speed, 1, 0);
 }
 
 static void test_paper_sphere_hash(void** state) {
@@ -128,75 +142,37 @@ static void test_paper_sphere_hash_sleeping(void** state) {
  * split among threads). */
 static void test_paper_sphere_hash_threads(void** state) {
   (void)state;
-  const int32_t counts[] = {2, 3, 0, -1}; /* -1: the count changed every 20 steps */
+  const int32_t counts[] = {2, 3, 0, 1}; /* the last with the count changed every 20 steps */
   for (size_t i = 0; i < sizeof counts / sizeof counts[0]; ++i) {
-    const run_result a = paper_sphere_run_threads(0, counts[i]);
+    const int change = i == 3;
+    const run_result a = press_run(&kPaperSphere, 0, counts[i], change);
     if (a.hash != EXPECTED_HASH || a.splits != EXPECTED_SPLITS)
-      fail_msg("threads = %d: hash 0x%016" PRIx64 ", %lld splits, not the committed values",
-               (int)counts[i], a.hash, (long long)a.splits);
-    const run_result b = paper_sphere_run_threads(1e-3, counts[i]);
+      fail_msg("threads = %d%s: hash 0x%016" PRIx64 ", %lld splits, not the committed values",
+               (int)counts[i], change ? " then changed" : "", a.hash, (long long)a.splits);
+    const run_result b = press_run(&kPaperSphere, 1e-3, counts[i], change);
     if (b.hash != EXPECTED_HASH_SLEEPING || b.splits != EXPECTED_SPLITS_SLEEPING)
-      fail_msg("threads = %d, sleeping: hash 0x%016" PRIx64
-               ", %lld splits, not the committed "
-               "values",
-               (int)counts[i], b.hash, (long long)b.splits);
+      fail_msg("threads = %d%s, sleeping: hash 0x%016" PRIx64
+               ", %lld splits, not the committed values",
+               (int)counts[i], change ? " then changed" : "", b.hash, (long long)b.splits);
   }
 }
 
 /* A block large enough for many chunks of each kind (27 k springs, 20 k tets, 5 k nodes: 14, 10
- * and 10 chunks), pressed and torn by the sphere with 1, 2 and 4 threads, and with the thread
- * count changed every 20 steps by sb_world_set_def: one hash. */
-static uint64_t big_block_run(int32_t threads, int change_threads, int64_t* splits) {
-  sb_world_def def = sb_default_world_def();
-  def.threads = threads;
-  def.dt = 1e-3;
-  sb_world* w = NULL;
-  CHECK(sb_world_create(&def, &w));
-  sb_box_def box = sb_default_box_def();
-  box.cells[0] = 20, box.cells[1] = 20, box.cells[2] = 10;
-  box.cell_size = 0.005;
-  CHECK(sb_world_add_box(w, &box));
-  const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
-  CHECK(sb_world_anchor_region(w, lo, hi, NULL));
-  sb_tool_def tool = sb_default_tool_def();
-  tool.pose.position[0] = 0.05, tool.pose.position[1] = 0.05, tool.pose.position[2] = 0.06;
-  int32_t id = -1;
-  CHECK(sb_tool_create(w, &tool, &id));
-  for (int step = 1; step <= 160; ++step) {
-    sb_pose pose = tool.pose;
-    pose.position[2] = 0.06 - 0.0001 * step;
-    CHECK(sb_tool_set_pose(w, id, &pose));
-    CHECK(sb_world_step(w, 1));
-    if (change_threads && step % 20 == 0) {
-      sb_world_def d;
-      CHECK(sb_world_get_def(w, &d));
-      d.threads = 1 + (step / 20) % 3;
-      CHECK(sb_world_set_def(w, &d));
-    }
-  }
-  uint64_t hash = 0;
-  sb_stats stats;
-  CHECK(sb_world_state_hash(w, &hash));
-  CHECK(sb_world_get_stats(w, &stats));
-  *splits = stats.splits_total;
-  sb_world_destroy(w);
-  return hash;
-}
-
+ * and 10 chunks), pressed and torn by the sphere (from 6 cm, 0.1 mm a step of 1 ms, 160 steps)
+ * with 1, 2 and 4 threads, and with the thread count changed every 20 steps by
+ * sb_world_set_def: one hash. */
 static void test_big_block_threads(void** state) {
   (void)state;
-  int64_t s1 = 0, s2 = 0, s4 = 0, sc = 0;
-  const uint64_t h1 = big_block_run(1, 0, &s1);
-  const uint64_t h2 = big_block_run(2, 0, &s2);
-  const uint64_t h4 = big_block_run(4, 0, &s4);
-  const uint64_t hc = big_block_run(2, 1, &sc);
-  print_message("20 x 20 x 10 block, 160 steps: hash 0x%016" PRIx64 ", %lld splits\n", h1,
-                (long long)s1);
-  assert_true(s1 > 0); /* the run tears the block: rows change under the gather */
-  assert_true(h1 == h2);
-  assert_true(h1 == h4);
-  assert_true(h1 == hc);
-  assert_true(s1 == s2 && s1 == s4 && s1 == sc);
+  const press_scene big = {{20, 20, 10}, 0.005, 1e-3, 0.06, 0.0001, 160};
+  const run_result r1 = press_run(&big, 0, 1, 0), r2 = press_run(&big, 0, 2, 0),
+                   r4 = press_run(&big, 0, 4, 0), rc = press_run(&big, 0, 2, 1);
+  print_message("20 x 20 x 10 block, 160 steps: hash 0x%016" PRIx64 ", %lld splits\n", r1.hash,
+                (long long)r1.splits);
+  assert_true(r1.splits > 0); /* the run tears the block: rows change under the gather */
+  assert_true(r1.hash == r2.hash);
+  assert_true(r1.hash == r4.hash);
+  assert_true(r1.hash == rc.hash);
+  assert_true(r1.splits == r2.splits && r1.splits == r4.splits && r1.splits == rc.splits);
 }
 
 /* threads out of range is refused with the field named and the world unchanged. */
