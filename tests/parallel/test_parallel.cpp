@@ -3,7 +3,6 @@
 // in chunks and the per-node gather from the rows give the bits of the serial scatter, before
 // and after the topology changes under it, with and without AVX2.
 #include <atomic>
-#include <chrono>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -13,50 +12,17 @@
 #include "mesh/topology.hpp"
 #include "parallel/pool.hpp"
 #include "physics/springs.hpp"
+#include "pool_jobs.hpp"
 #include "support.hpp"
-
-namespace {
-
-struct CountJob {
-  std::atomic<int32_t>* runs;  // per chunk: how many times it ran
-  int32_t* value;              // per chunk: written by whoever ran it (plain memory)
-  int32_t job;
-};
-
-void count_chunk(void* ctx, int32_t c) {
-  CountJob& j = *static_cast<CountJob*>(ctx);
-  j.runs[c].fetch_add(1, std::memory_order_relaxed);
-  j.value[c] = j.job * 1000 + c;
-}
-
-}  // namespace
 
 static void test_pool_runs_every_chunk_once(void**) {
   for (int32_t threads : {1, 2, 3, 4, 0}) {
     sb::WorkerPool pool;
     assert_true(pool.set_threads(threads));
     assert_int_equal(pool.threads(), threads == 0 ? sb::WorkerPool::hardware_threads() : threads);
-    std::vector<std::atomic<int32_t>> runs(64);
-    std::vector<int32_t> value(64);
     // Jobs back to back and, every 100, after a pause long enough for the workers to sleep.
-    for (int32_t job = 0; job < 3000; ++job) {
-      const int32_t chunks = 1 + job % 61;
-      for (auto& r : runs) r.store(0);
-      CountJob j{runs.data(), value.data(), job};
-      if (job % 100 == 99) {
-        const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(2);
-        while (std::chrono::steady_clock::now() < until) {
-        }
-      }
-      pool.run(chunks, count_chunk, &j);
-      for (int32_t c = 0; c < 64; ++c) {
-        if (runs[size_t(c)].load() != (c < chunks ? 1 : 0))
-          fail_msg("threads %d, job %d: chunk %d ran %d times", threads, job, c,
-                   runs[size_t(c)].load());
-        if (c < chunks && value[size_t(c)] != job * 1000 + c)
-          fail_msg("threads %d, job %d: chunk %d's write is not visible", threads, job, c);
-      }
-    }
+    const std::string bad = sbt::run_count_jobs(pool, 0, 3000, 100, 2);
+    if (!bad.empty()) fail_msg("%s", bad.c_str());
   }
 }
 
@@ -69,8 +35,8 @@ static void test_pool_resizes_between_jobs(void**) {
     assert_true(pool.set_threads(threads));
     assert_int_equal(pool.threads(), threads);
     for (auto& r : runs) r.store(0);
-    CountJob j{runs.data(), value.data(), threads};
-    pool.run(40, count_chunk, &j);
+    sbt::CountJob j{runs.data(), value.data(), threads};
+    pool.run(40, sbt::count_chunk, &j);
     for (auto& r : runs) assert_int_equal(r.load(), 1);
   }
   assert_true(sb::WorkerPool::hardware_threads() >= 1);
