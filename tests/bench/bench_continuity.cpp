@@ -24,6 +24,7 @@
 #include "contact/pose.hpp"
 #include "contact/shapes.hpp"
 #include "physics/springs.hpp"
+#include "../fracture/paper_press.h"
 #include "softbreak/softbreak.h"
 #include "state/world.hpp"
 
@@ -146,16 +147,8 @@ Run run(const Scene& scene, double dt, double ramp, bool guard) {
   check(sb_world_add_box(w, &box), "sb_world_add_box");
   const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
   check(sb_world_anchor_region(w, lo, hi, nullptr), "sb_world_anchor_region");
-  sb_tool_def tool = sb_default_tool_def();
-  double z0 = 0.08, z1 = 0.02;
-  if (scene.cylinder) {
-    tool.shape = SB_TOOL_CYLINDER;
-    tool.radius = 0.01, tool.half_length = 0.08;
-    tool.pose.orientation[0] = tool.pose.orientation[1] = 0.7071067811865476;
-    tool.pose.orientation[2] = tool.pose.orientation[3] = 0;
-    z0 = 0.07, z1 = 0.015;
-  }
-  tool.pose.position[0] = tool.pose.position[1] = 0.05, tool.pose.position[2] = z0;
+  double z0, z1;
+  const sb_tool_def tool = paper_press_tool(scene.cylinder, &z0, &z1);
   sb::Shape shape;
   shape.kind = tool.shape;
   shape.radius = tool.radius;

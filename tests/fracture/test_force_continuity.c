@@ -26,6 +26,7 @@
 #include <stdlib.h>
 #include <cmocka.h>
 
+#include "paper_press.h"
 #include "softbreak/softbreak.h"
 
 #define CHECK(call) assert_int_equal((call), SB_OK)
@@ -52,16 +53,8 @@ static void run(int cylinder, double dt, trace* out) {
   CHECK(sb_world_add_box(w, &box));
   const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
   CHECK(sb_world_anchor_region(w, lo, hi, NULL));
-  sb_tool_def tool = sb_default_tool_def();
-  double z0 = 0.08, z1 = 0.02;
-  if (cylinder) {
-    tool.shape = SB_TOOL_CYLINDER;
-    tool.radius = 0.01, tool.half_length = 0.08;
-    tool.pose.orientation[0] = tool.pose.orientation[1] = 0.7071067811865476;
-    tool.pose.orientation[2] = tool.pose.orientation[3] = 0;
-    z0 = 0.07, z1 = 0.015;
-  }
-  tool.pose.position[0] = tool.pose.position[1] = 0.05, tool.pose.position[2] = z0;
+  double z0, z1;
+  const sb_tool_def tool = paper_press_tool(cylinder, &z0, &z1);
   int32_t id = -1;
   CHECK(sb_tool_create(w, &tool, &id));
   int64_t before = 0;
