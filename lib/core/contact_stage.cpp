@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 
 #include "contact/pose.hpp"
 #include "core/world.hpp"
@@ -35,13 +34,7 @@ int32_t broad_phase_all_nodes(sb_world* w, const SweptTool& st, const double* x0
   const int32_t nodes = w->topo.node_count, chunks = (nodes + kNodeChunk - 1) / kNodeChunk;
   BroadPhase p{&st, w->fixed.data(), x0, x1, nodes, out, counts};
   w->pool->run(chunks, broad_phase_job, &p);
-  int32_t count = 0;
-  for (int32_t c = 0; c < chunks; ++c) {
-    if (counts[c] > 0 && count != c * kNodeChunk)
-      std::memmove(out + count, out + size_t(c) * kNodeChunk, sizeof(int32_t) * size_t(counts[c]));
-    count += counts[c];
-  }
-  return count;
+  return join_chunk_lists(out, chunks, kNodeChunk, counts);
 }
 
 }  // namespace

@@ -183,16 +183,11 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
   merge_chunks(p.spring_chunks, p.tet_chunks, order);
   pool.run(p.spring_chunks + p.tet_chunks, force_job_springs_and_volumes, &p);
   p.max_len2 = 0;
-  int32_t found = 0;
-  for (int32_t c = 0; c < p.spring_chunks; ++c) {
+  for (int32_t c = 0; c < p.spring_chunks; ++c)
     p.max_len2 = std::max(p.max_len2, p.chunk_max_len2[c]);
-    if (p.candidates && p.candidate_counts[c] > 0) {
-      std::memmove(p.candidates + found, p.candidates + size_t(c) * kSpringChunk,
-                   sizeof(SplitCandidate) * size_t(p.candidate_counts[c]));
-      found += p.candidate_counts[c];
-    }
-  }
-  step.candidate_count = p.candidates ? found : 0;
+  step.candidate_count = p.candidates ? join_chunk_lists(p.candidates, p.spring_chunks,
+                                                         kSpringChunk, p.candidate_counts)
+                                      : 0;
   merge_chunks(p.node_chunks, p.tet_chunks, order);
   pool.run(p.node_chunks + p.tet_chunks, force_job_gather_and_flag, &p);
   for (int32_t k = 0; k < p.tet_chunks; ++k)

@@ -11,6 +11,7 @@
 #pragma once
 #include <atomic>
 #include <cstdint>
+#include <cstring>
 #include <thread>
 #include <vector>
 
@@ -70,5 +71,20 @@ class WorkerPool {
   std::atomic<bool> stop_{false};
   uint32_t job_ = 0;
 };
+
+// A job's chunks that each wrote a list from their own slot (chunk c from out + c x chunk_size,
+// counts[c] entries): the lists moved together in chunk order, as one pass would have written
+// them; returns how many entries.
+template <class T>
+int32_t join_chunk_lists(T* out, int32_t chunks, int32_t chunk_size, const int32_t* counts) {
+  int32_t count = 0;
+  for (int32_t c = 0; c < chunks; ++c) {
+    if (counts[c] > 0 && count != c * chunk_size)
+      std::memmove(out + count, out + size_t(c) * size_t(chunk_size),
+                   sizeof(T) * size_t(counts[c]));
+    count += counts[c];
+  }
+  return count;
+}
 
 }  // namespace sb
