@@ -103,14 +103,6 @@ inline bool may_reach(const SweptTool& tool, const double* x0, const double* x1,
 }
 }  // namespace
 
-int32_t contact_broad_phase(const SweptTool& tool, int32_t n, const uint8_t* anchored,
-                            const double* x0, const double* x1, int32_t* out) {
-  int32_t count = 0;
-  for (int32_t i = 0; i < n; ++i)
-    if (!anchored[i] && may_reach(tool, x0, x1, i)) out[count++] = i;
-  return count;
-}
-
 int32_t contact_broad_phase_range(const SweptTool& tool, int32_t n0, int32_t n1,
                                   const uint8_t* anchored, const double* x0, const double* x1,
                                   int32_t* out) {

@@ -31,13 +31,10 @@ struct SweptTool {
 // The tool between poses pa and pb over the substep h.
 SweptTool swept_tool(const Shape& shape, const sb_pose& pa, const sb_pose& pb, double h);
 
-// Broad phase: the nodes of 0..n-1, not anchored, whose path x0 -> x1 can reach the tool: its
+// Broad phase: the nodes of n0..n1-1, not anchored, whose path x0 -> x1 can reach the tool: its
 // end lies within tool.reach + the path's length of the tool's centre at the end pose. Writes
-// them in ascending order to out (room for n) and returns how many.
-int32_t contact_broad_phase(const SweptTool& tool, int32_t n, const uint8_t* anchored,
-                            const double* x0, const double* x1, int32_t* out);
-// The same over the nodes [n0, n1) alone (a chunk of the pass over every node), the indices
-// written from out[0].
+// them in ascending order from out[0] (room for n1 - n0) and returns how many. (The pass over
+// every node runs it in chunks: core/contact_stage.cpp.)
 int32_t contact_broad_phase_range(const SweptTool& tool, int32_t n0, int32_t n1,
                                   const uint8_t* anchored, const double* x0, const double* x1,
                                   int32_t* out);

@@ -301,11 +301,15 @@ static void test_kernel_broad_phase(void**) {
   x0[3 * 2 + 2] = 0.18;
   const uint8_t anchored[] = {0, 0, 0, 1, 0, 0};
   int32_t out[6];
-  const int32_t n = sb::contact_broad_phase(t, 6, anchored, x0, x1, out);
+  const int32_t n = sb::contact_broad_phase_range(t, 0, 6, anchored, x0, x1, out);
   assert_int_equal(n, 3);
   assert_int_equal(out[0], 0);
   assert_int_equal(out[1], 2);
   assert_int_equal(out[2], 4);
+  // A chunk of the nodes: its own, from out[0].
+  assert_int_equal(sb::contact_broad_phase_range(t, 2, 6, anchored, x0, x1, out), 2);
+  assert_int_equal(out[0], 2);
+  assert_int_equal(out[1], 4);
   // A quarter turn of a capsule adds its bounding radius x the angle.
   sb::Shape c;
   c.kind = SB_TOOL_CAPSULE;
