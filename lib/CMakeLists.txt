@@ -19,6 +19,7 @@ set(SOFTBREAK_SOURCES
   contact/contact.cpp
   contact/fragment_contact.cpp
   fracture/split.cpp
+  fracture/cut.cpp
   fracture/fracture.cpp
   query/query.cpp
   query/contact_stiffness.cpp

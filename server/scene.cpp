@@ -126,6 +126,7 @@ constexpr WorldField kWorldFields[] = {
     SB_WORLD_FIELD(mass_split, MassSplit),
     SB_WORLD_FIELD(fragment_contact, Flag),
     SB_WORLD_FIELD(max_nodes, Integer),
+    SB_WORLD_FIELD(max_tets, Integer),
     SB_WORLD_FIELD(max_kinetic_energy, Number),
     SB_WORLD_FIELD(sleep_speed, Number),
     SB_WORLD_FIELD(sleep_time, Number),

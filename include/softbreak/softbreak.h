@@ -148,6 +148,8 @@ typedef struct sb_world_def {
   /* capacity and safety */
   int32_t max_nodes;         /* room reserved for nodes incl. future splits; 0 = 4 x tets, the most
                                 splitting can ever make (0) */
+  int32_t max_tets;          /* room reserved for tets incl. the copies cuts make (a cut tet
+                                becomes two); 0 = 2 x tets, every tet cut once (0) */
   double max_kinetic_energy; /* a step whose kinetic energy exceeds this is unstable;
                                 0 = total mass x (1000 body diagonals per second)^2 / 2 (0) */
   /* sleeping: model no more than the scene needs */
@@ -362,6 +364,21 @@ SB_API sb_status sb_tool_get_contact_stiffness(const sb_world* world, int32_t to
 SB_API sb_status sb_world_split_node(sb_world* world, int32_t node, const double plane_normal[3],
                                      int32_t* out_new_node);
 
+/* Cuts the bodies by the plane through point with normal plane_normal (need not be unit), at the
+ * current positions, finer than the mesh: every tet the plane crosses becomes two copies, each
+ * with the tet's whole shape but only the material on its side of the plane (the virtual node
+ * algorithm, Molino, Bao & Fedkiw 2004), and the nodes where a copy has no material are new
+ * (virtual) nodes that move with it. Mass is shared between the copies by their material
+ * volumes and kept to the last bit; positions and velocities are unchanged. A tet cut before is
+ * not cut again, and a copy with less than a millionth of its tet's material is not made (its
+ * sliver goes with the other side). The cut surface is in sb_world_get_cut_surface.
+ * *out_tets_cut (may be NULL) receives the number of tets cut. SB_ERR_INVALID for a zero or
+ * non-finite normal or point; SB_ERR_CAPACITY, with the world unchanged, if the tets or nodes
+ * the cut needs exceed the room reserved (max_tets, max_nodes).
+ * (never allocates: the room was reserved when the body was added) */
+SB_API sb_status sb_world_cut_plane(sb_world* world, const double point[3],
+                                    const double plane_normal[3], int32_t* out_tets_cut);
+
 /* ============================================================================================
  * Queries
  * ========================================================================================== */
@@ -372,6 +389,8 @@ typedef struct sb_counts {
   int32_t tets;
   int32_t anchored;
   int32_t capacity_nodes; /* room reserved for nodes, splits included */
+  int32_t capacity_tets;  /* room reserved for tets, cut copies included */
+  int32_t cut_tets;       /* tets holding part of their material (copies made by cuts) */
 } sb_counts;
 
 /* Current sizes of the world. (never allocates) */
@@ -444,6 +463,17 @@ SB_API sb_status sb_world_get_surface(const sb_world* world, int32_t* out_triang
                                       uint8_t* out_crack, int32_t* out_tets, int32_t capacity,
                                       int32_t* out_count);
 
+/* The surface of the material inside cut tets (sb_world_cut_plane, a blade, fracture's cuts), in
+ * world coordinates at the current positions, 9 doubles a triangle (3 corners x, y, z): each
+ * cut copy's face on its cut plane (crack 1), wound out of its material, and the part of each of
+ * its boundary faces that holds material (crack as in sb_world_get_surface). sb_world_get_surface
+ * reports a cut copy's faces whole (its nodes where it has no material included): a renderer
+ * draws these triangles instead of those faces, the ones whose tet is in out_tets. Buffers,
+ * capacity and *out_count as for sb_world_get_surface. (never allocates) */
+SB_API sb_status sb_world_get_cut_surface(const sb_world* world, double* out_positions,
+                                          uint8_t* out_crack, int32_t* out_tets, int32_t capacity,
+                                          int32_t* out_count);
+
 typedef struct sb_mesh_quality {
   int32_t tets;                 /* tets measured (all of the world's) */
   double min_edge, max_edge;    /* shortest and longest rest edge of any tet */
@@ -477,6 +507,7 @@ SB_API const char* sb_warning_name(sb_warning warning);
 typedef struct sb_step_events {
   int32_t splits;                  /* node splits by fracture during the last sb_world_step call */
   int32_t splits_deferred;         /* over-stretched springs left for later by the budget */
+  int32_t tets_cut;                /* tets cut (by fracture or a blade) during the call */
   int32_t warnings[SB_WARN_COUNT]; /* warnings raised during the last call, by kind */
 } sb_step_events;
 

@@ -9,6 +9,7 @@
 #include "contact/pose.hpp"
 #include "base/boundary.hpp"
 #include "core/world.hpp"
+#include "fracture/cut.hpp"
 #include "fracture/split.hpp"
 #include "mesh/box.hpp"
 #include "mesh/mesh_data.hpp"
@@ -97,6 +98,7 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
                 raw_enum(d.mass_split));
   if (d.max_nodes < 0)
     return fail(SB_ERR_RANGE, "%s: max_nodes = %d must be >= 0", fn, d.max_nodes);
+  if (d.max_tets < 0) return fail(SB_ERR_RANGE, "%s: max_tets = %d must be >= 0", fn, d.max_tets);
   if ((d.inversion_guard != 0 && d.inversion_guard != 1) || (d.fracture != 0 && d.fracture != 1))
     return fail(SB_ERR_RANGE, "%s: inversion_guard and fracture must be 0 or 1", fn);
   if (d.fragment_contact != 0 && d.fragment_contact != 1)
@@ -160,6 +162,21 @@ sb_status add_mesh(sb_world* w, MeshData& mesh, const char* what) {
   return world_add_mesh(w, mesh, what);
 }
 
+}  // namespace
+
+namespace {
+// The surface queries' protocol: with every buffer NULL only the count; else the first
+// `capacity` triangles written and SB_ERR_CAPACITY when there are more.
+template <class Query>
+sb_status triangles_query(const char* fn, bool counting, int32_t capacity, int32_t* out_count,
+                          Query query) {
+  const int32_t count = query(counting ? 0 : std::max(capacity, 0));
+  *out_count = count;
+  if (!counting && capacity < count)
+    return fail(SB_ERR_CAPACITY, "%s: capacity %d is less than the %d triangles", fn, capacity,
+                count);
+  return SB_OK;
+}
 }  // namespace
 
 extern "C" {
@@ -306,9 +323,12 @@ sb_status sb_world_set_def(sb_world* world, const sb_world_def* def) {
   return guarded(__func__, [&] {
     if (sb_status s = check_world_def(*def, "sb_world_set_def")) return s;
     const sb_world_def& o = world->def;
-    if (def->node_mass != o.node_mass || def->density != o.density || def->max_nodes != o.max_nodes)
-      return fail(SB_ERR_INVALID,
-                  "sb_world_set_def: node_mass, density and max_nodes cannot change after create");
+    if (def->node_mass != o.node_mass || def->density != o.density ||
+        def->max_nodes != o.max_nodes || def->max_tets != o.max_tets)
+      return fail(
+          SB_ERR_INVALID,
+          "sb_world_set_def: node_mass, density, max_nodes and max_tets cannot change after "
+          "create");
     // The springs of the bodies there were made from the modulus (or from spring_k): a new
     // material would apply to part of the world only.
     if (world->topo.tet_count > 0 &&
@@ -623,6 +643,38 @@ sb_status sb_world_split_node(sb_world* world, int32_t node, const double plane_
   });
 }
 
+sb_status sb_world_cut_plane(sb_world* world, const double point[3], const double plane_normal[3],
+                             int32_t* out_tets_cut) {
+  SB_REQUIRE(world);
+  SB_REQUIRE(point);
+  SB_REQUIRE(plane_normal);
+  if (!finite3(point)) return fail(SB_ERR_INVALID, "sb_world_cut_plane: point must be finite");
+  const double nn = plane_normal[0] * plane_normal[0] + plane_normal[1] * plane_normal[1] +
+                    plane_normal[2] * plane_normal[2];
+  if (!finite3(plane_normal) || !(nn > 0) || !std::isfinite(nn))
+    return fail(SB_ERR_INVALID, "sb_world_cut_plane: plane_normal must be finite and non-zero");
+  return guarded(__func__, [&] {
+    const double len = std::sqrt(nn);
+    const double unit[3] = {plane_normal[0] / len, plane_normal[1] / len, plane_normal[2] / len};
+    const int32_t cut = cut_by_plane(world, point, unit, nullptr, 0);
+    if (cut == kCutNoRoomTets)
+      return fail(SB_ERR_CAPACITY,
+                  "sb_world_cut_plane: the cut needs more tets than the %d reserved (max_tets)",
+                  world->topo.tet_capacity);
+    if (cut == kCutNoRoomNodes)
+      return fail(SB_ERR_CAPACITY,
+                  "sb_world_cut_plane: the cut needs more nodes than the %d reserved (max_nodes)",
+                  world->topo.node_capacity);
+    if (cut == kCutStarTooLarge)
+      return fail(SB_ERR_RANGE,
+                  "sb_world_cut_plane: a node the plane passes has more than %d tet copies "
+                  "around it",
+                  kCutMaxStar);
+    if (out_tets_cut) *out_tets_cut = cut;
+    return SB_OK;
+  });
+}
+
 /* ---------------------------------------------------------------- queries */
 
 sb_status sb_world_get_counts(const sb_world* world, sb_counts* out) {
@@ -763,14 +815,19 @@ sb_status sb_world_get_surface(const sb_world* world, int32_t* out_triangles, ui
                                int32_t* out_tets, int32_t capacity, int32_t* out_count) {
   SB_REQUIRE(world);
   SB_REQUIRE(out_count);
-  const bool counting = !out_triangles && !out_crack && !out_tets;
-  const int32_t count = world_surface(world, out_triangles, out_crack, out_tets,
-                                      counting ? 0 : std::max(capacity, 0));
-  *out_count = count;
-  if (!counting && capacity < count)
-    return fail(SB_ERR_CAPACITY, "sb_world_get_surface: capacity %d is less than the %d triangles",
-                capacity, count);
-  return SB_OK;
+  return triangles_query(
+      __func__, !out_triangles && !out_crack && !out_tets, capacity, out_count,
+      [&](int32_t room) { return world_surface(world, out_triangles, out_crack, out_tets, room); });
+}
+
+sb_status sb_world_get_cut_surface(const sb_world* world, double* out_positions, uint8_t* out_crack,
+                                   int32_t* out_tets, int32_t capacity, int32_t* out_count) {
+  SB_REQUIRE(world);
+  SB_REQUIRE(out_count);
+  return triangles_query(
+      __func__, !out_positions && !out_crack && !out_tets, capacity, out_count, [&](int32_t room) {
+        return world_cut_surface(world, out_positions, out_crack, out_tets, room);
+      });
 }
 
 sb_status sb_world_get_events(const sb_world* world, sb_step_events* out) {

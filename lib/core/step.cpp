@@ -64,10 +64,11 @@ void restore_start(sb_world* w, const StepScratch& s) {
 }
 
 // The guard's parameters: f_a0 = guard_force x k x h with the one k, or each tet's (the mean of
-// its springs' k).
+// its springs' k; in the paper's mode once a cut made copies, the one k scaled by the copy's
+// material, fracture/cut.hpp).
 GuardParams guard_params(const sb_world* w) {
   const Topology& topo = w->topo;
-  const bool per_tet = topo.material_springs;
+  const bool per_tet = topo.material_springs || topo.cut_copies > 0;
   return GuardParams{w->def.guard_distance,
                      per_tet ? w->def.guard_force : w->def.guard_force * w->def.spring_k,
                      per_tet ? topo.tet_k.data() : nullptr,

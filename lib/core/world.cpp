@@ -31,6 +31,10 @@ void world_refresh_constants(sb_world* w) {
       double& k = topo.spring_k[size_t(s)];
       k = k == topo.paper_k ? w->def.spring_k : k * scale;
     }
+    for (int32_t t = 0; t < topo.tet_count; ++t) {  // the guard's k of each tet (cut copies')
+      double& k = topo.tet_k[size_t(t)];
+      k = k == topo.paper_k ? w->def.spring_k : k * scale;
+    }
     topo.paper_k = w->def.spring_k;
     w->listed_values_stale = true;
   }
@@ -51,6 +55,12 @@ int32_t world_auto_capacity(const sb_world* w, int32_t tets_total) {
   const int64_t bound = int64_t(4) * tets_total;
   int64_t cap = w->def.max_nodes > 0 ? w->def.max_nodes : bound;
   return int32_t(std::min<int64_t>(std::min(cap, bound), INT32_MAX / 8));
+}
+
+int32_t world_tet_capacity(const sb_world* w, int32_t tets_total) {
+  // A cut (fracture/cut.hpp) makes a second copy of each tet it cuts, once a tet.
+  const int64_t cap = w->def.max_tets > 0 ? w->def.max_tets : int64_t(2) * tets_total;
+  return int32_t(std::min<int64_t>(std::max<int64_t>(cap, tets_total), INT32_MAX / 8));
 }
 
 namespace {
@@ -111,9 +121,13 @@ sb_status world_check_room(const sb_world* w, int64_t add_nodes, int64_t add_tet
   if (node_cap < nodes_total)
     return fail(SB_ERR_CAPACITY, "%s: max_nodes = %d is less than the %lld nodes of the bodies",
                 what, w->def.max_nodes, (long long)nodes_total);
+  if (w->def.max_tets > 0 && w->def.max_tets < tets_total)
+    return fail(SB_ERR_CAPACITY, "%s: max_tets = %d is less than the %lld tets of the bodies", what,
+                w->def.max_tets, (long long)tets_total);
+  const int32_t tet_cap = world_tet_capacity(w, int32_t(tets_total));
   // Reserving more than the machine has would not fail cleanly: the zero-filled buffers are
   // touched page by page and the kernel's OOM killer ends the process. Refuse it up front.
-  const double need = world_bytes_needed(node_cap, 6 * tets_total, tets_total);
+  const double need = world_bytes_needed(node_cap, 6 * int64_t(tet_cap), tet_cap);
   const double have = physical_memory_bytes();
   if (have > 0 && need > have)
     return fail(SB_ERR_NOMEM,
@@ -145,15 +159,18 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
   Topology& topo = w->topo;
   const int64_t tets_total = int64_t(topo.tet_count) + mesh.tet_count();
   const int32_t node_cap = world_auto_capacity(w, int32_t(tets_total));
-  const int32_t spring_cap = int32_t(6 * tets_total);  // every tet edge its own spring, at most
+  const int32_t tet_cap = world_tet_capacity(w, int32_t(tets_total));
+  const int32_t spring_cap = int32_t(6 * int64_t(tet_cap));  // every tet edge its own, at most
 
   const int32_t n0 = topo.node_count, t0 = topo.tet_count, s0 = topo.spring_count;
   // The capacities the stages size their scratch by: put back with the counts if an allocation
   // fails, so the world keeps stepping with the arena it has (arrays left larger are harmless).
-  const int32_t node_cap0 = topo.node_capacity, spring_cap0 = topo.spring_capacity;
+  const int32_t node_cap0 = topo.node_capacity, spring_cap0 = topo.spring_capacity,
+                tet_cap0 = topo.tet_capacity;
   try {
     // Allocate first: if anything throws here, the counts are untouched and the world is as it was.
-    topo.reserve(node_cap, int32_t(tets_total), spring_cap);
+    topo.reserve(node_cap, tet_cap, spring_cap);
+    w->cut_work.reserve(node_cap, tet_cap);
     const size_t n3 = size_t(3) * size_t(node_cap);
     for (auto* a : {&w->x[0], &w->x[1], &w->v[0], &w->v[1], &w->f, &w->rest}) a->resize(n3, 0.0);
     w->mass.resize(size_t(node_cap), 0.0);
@@ -173,13 +190,13 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->active_ends.resize(size_t(2) * size_t(spring_cap), 0);
     w->active_rest.resize(size_t(spring_cap), 0.0);
     w->active_k.resize(size_t(spring_cap), 0.0);
-    w->active_tet_nodes.resize(size_t(4) * size_t(tets_total), 0);
-    w->active_tet_ids.resize(size_t(tets_total), 0);
+    w->active_tet_nodes.resize(size_t(4) * size_t(tet_cap), 0);
+    w->active_tet_ids.resize(size_t(tet_cap), 0);
     w->coef.resize(size_t(kCoefPerNode) * size_t(node_cap), 0.0);
-    w->contact.tet_mark.resize(size_t(tets_total), 0);
-    w->fragments.reserve(node_cap, int32_t(tets_total));
-    w->query_scratch.resize(size_t(tets_total), 0);
-    w->scratch.reserve(step_scratch_bytes(node_cap, spring_cap, int32_t(tets_total)));
+    w->contact.tet_mark.resize(size_t(tet_cap), 0);
+    w->fragments.reserve(node_cap, tet_cap);
+    w->query_scratch.resize(size_t(tet_cap), 0);
+    w->scratch.reserve(step_scratch_bytes(node_cap, spring_cap, tet_cap));
     // Rest and current positions of the new nodes.
     for (int32_t i = 0; i < 3 * mesh.node_count(); ++i) {
       const size_t j = size_t(3 * n0 + i);
@@ -252,7 +269,10 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     topo.tet_max_height.resize(size_t(t0));
     topo.tet_edge_k.resize(size_t(6 * t0));
     topo.tet_k.resize(size_t(t0));
+    topo.tet_fraction.resize(size_t(t0));
+    topo.tet_phi.resize(size_t(4 * t0));
     topo.spring_count = s0;
+    topo.tet_capacity = tet_cap0;
     topo.node_capacity = node_cap0;
     topo.spring_capacity = spring_cap0;
     const bool oom = dynamic_cast<const std::bad_alloc*>(&e) != nullptr;

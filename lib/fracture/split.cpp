@@ -6,21 +6,6 @@
 
 namespace sb {
 
-namespace {
-// m = a + b exactly in floating point: b is given, a is rounded so that a + b has no error
-// (Sterbenz: x - y is exact when y/2 <= x <= 2y), so total mass never drifts over many splits.
-void share_exactly(double m, double b, double* a_out, double* b_out) {
-  if (b >= 0.5 * m) {
-    *a_out = m - b;  // exact by Sterbenz since m/2 <= b <= m
-    *b_out = b;
-  } else {
-    const double a = m - b;  // a > m/2, so m - a below is exact
-    *a_out = a;
-    *b_out = m - a;
-  }
-}
-}  // namespace
-
 // The split itself, for any rule that says which of p's tet corners move (a pure function of
 // the corner, asked twice: once to count, once to move).
 template <class Moves>

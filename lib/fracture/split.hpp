@@ -7,6 +7,20 @@ namespace sb {
 constexpr int32_t kSplitNothing = -1;     // every incident tet lies on one side of the plane
 constexpr int32_t kSplitNoCapacity = -2;  // no room reserved for another node
 
+// m = a + b exactly in floating point: b is given, a is rounded so that a + b has no error
+// (Sterbenz: x - y is exact when y/2 <= x <= 2y), so total mass never drifts over many splits
+// and cuts.
+inline void share_exactly(double m, double b, double* a_out, double* b_out) {
+  if (b >= 0.5 * m) {
+    *a_out = m - b;  // exact by Sterbenz since m/2 <= b <= m
+    *b_out = b;
+  } else {
+    const double a = m - b;  // a > m/2, so m - a below is exact
+    *a_out = a;
+    *b_out = m - a;
+  }
+}
+
 // Splits node p by the plane through its current position with normal n (need not be unit):
 // incident tets whose centroid lies strictly on the positive side move to a new node q with p's
 // position, velocity, rest position and anchor flag. For each moved tet, the springs p-r of its

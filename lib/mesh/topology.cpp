@@ -28,6 +28,9 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
   tet_max_height.reserve(size_t(tets));
   tet_edge_k.reserve(size_t(6) * size_t(tets));
   tet_k.reserve(size_t(tets));
+  tet_fraction.reserve(size_t(tets));
+  tet_phi.reserve(size_t(4) * size_t(tets));
+  tet_capacity = std::max(tet_capacity, tets);
   if (springs > spring_capacity) {
     spring_nodes.resize(size_t(2) * size_t(springs));
     spring_rest.resize(size_t(springs));
@@ -279,7 +282,10 @@ void append_mesh(Topology& topo, const MeshData& mesh, const std::vector<double>
                       &rest[size_t(3 * n[3])], material.youngs_modulus,
                       material.edge_share_exponent, share);
     for (double k : share) topo.tet_edge_k.push_back(k);
-    topo.tet_k.push_back(0);
+    // (the paper's mode: the one k, which the guard reads per tet once a cut made copies)
+    topo.tet_k.push_back(from_material ? 0 : material.spring_k);
+    topo.tet_fraction.push_back(1.0);
+    for (int c = 0; c < 4; ++c) topo.tet_phi.push_back(1.0);
   }
   // Springs: the unique tet edges, sorted so the order does not depend on the tet order's hash
   // (each edge with the tet edge it came from, 6 t + e, so that its shares are summed in tet
@@ -331,6 +337,22 @@ void append_mesh(Topology& topo, const MeshData& mesh, const std::vector<double>
 
 // Union-find over tets, joined through each node's corner list, in parent (tet_count). A root
 // is the lowest tet of its component and every other entry points to a lower tet.
+int32_t Topology::append_tet_like(int32_t from, const int32_t nodes[4]) {
+  const int32_t t = tet_count++;
+  tet_nodes.resize(size_t(4) * size_t(tet_count));
+  corner_next.resize(size_t(4) * size_t(tet_count));
+  corner_mass.resize(size_t(4) * size_t(tet_count), 0.0);
+  for (int c = 0; c < 4; ++c) link_corner(4 * t + c, nodes[c]);
+  tet_outer_faces.push_back(tet_outer_faces[size_t(from)]);
+  for (int f = 0; f < 4; ++f) tet_rest_height.push_back(tet_rest_height[size_t(4 * from + f)]);
+  tet_max_height.push_back(tet_max_height[size_t(from)]);
+  for (int e = 0; e < 6; ++e) tet_edge_k.push_back(tet_edge_k[size_t(6 * from + e)]);
+  tet_k.push_back(tet_k[size_t(from)]);
+  tet_fraction.push_back(tet_fraction[size_t(from)]);
+  for (int c = 0; c < 4; ++c) tet_phi.push_back(tet_phi[size_t(4 * from + c)]);
+  return t;
+}
+
 void join_tets(const Topology& topo, int32_t* parent) {
   for (int32_t t = 0; t < topo.tet_count; ++t) parent[t] = t;
   auto find = [&](int32_t t) {

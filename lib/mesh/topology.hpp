@@ -24,8 +24,10 @@ struct Topology {
   std::vector<int32_t> node_first_corner;  // (node_capacity) head of the node's corner list, -1
   std::vector<int32_t> node_first_end;     // (node_capacity) head of the node's spring-end list
 
-  // --- tets (their count never changes after a body is added; their corners move) ---
+  // --- tets (a split moves their corners; a cut, fracture/cut.hpp, appends copies of cut tets
+  // into the room reserved, tet_capacity) ---
   int32_t tet_count = 0;
+  int32_t tet_capacity = 0;
   std::vector<int32_t> tet_nodes;        // (4 x tets) corner nodes, positive orientation at rest
   std::vector<int32_t> corner_next;      // (4 x tets) next corner of the same node, -1 at the end
   std::vector<double> corner_mass;       // (4 x tets) the share of its node's mass a corner carries
@@ -41,6 +43,15 @@ struct Topology {
   std::vector<double> tet_edge_k;  // (6 x tets)
   std::vector<double> tet_k;       // (tets)
   bool material_springs = false;   // springs' k are sums of their tets' shares
+  // Cuts (fracture/cut.hpp, the virtual node algorithm): a tet a cut plane crosses becomes two
+  // copies, each with the tet's whole rest geometry but only the material on one side of the
+  // plane. tet_fraction is the share of its tet's material a tet holds (1: whole), and scales
+  // its corner masses, its shares of k and its guard's stiffness; tet_phi is a level set at its
+  // 4 corners, linear inside (so it deforms with the tet), the material where it is >= 0 (all 1
+  // for a whole tet). cut_copies counts the tets with fraction < 1.
+  std::vector<double> tet_fraction;  // (tets)
+  std::vector<double> tet_phi;       // (4 x tets)
+  int32_t cut_copies = 0;
   // The paper's mode: the one k the springs were made with (a whole spring's k), and whether a
   // split has shared a spring's k between its copies, so that springs no longer all have it
   // (the force pass then reads spring_k).
@@ -83,6 +94,10 @@ struct Topology {
 
   // Grows every array to the capacities (never shrinks); called only when a body is added.
   void reserve(int32_t nodes, int32_t tets, int32_t springs);
+  // Appends a tet with the corners, rest geometry, outer faces and shares of k of tet `from`
+  // (its corners linked to nodes[0..3], its corner masses zero); returns its index. The caller
+  // has checked tet_count < tet_capacity.
+  int32_t append_tet_like(int32_t from, const int32_t nodes[4]);
 
   // Appends a spring a-b with rest length l0 (also its original one), tet count n and stiffness
   // k; returns its index.
@@ -110,6 +125,35 @@ struct Topology {
   void mark_row(int32_t n);
   void build_all_rows();
   bool write_row(int32_t n);  // false: no room left (build_all_rows compacts)
+};
+
+// Work arrays of a cut (fracture/cut.cpp), sized with the capacities when a body is added so
+// that a cut never allocates. Per tet being cut (its slot in the cut's list): the tet, its
+// original corners, the material fraction on the plane's positive side, which copies it gets
+// (bit 0: the positive side's, bit 1: the negative's) and the node each copy's corners use.
+struct CutWork {
+  std::vector<int32_t> tet_slot;   // (tet capacity) slot of a tet in the cut's list, -1
+  std::vector<int32_t> tets;       // (tet capacity)
+  std::vector<int32_t> orig;       // (4 x tet capacity)
+  std::vector<double> fraction;    // (tet capacity)
+  std::vector<uint8_t> copies;     // (tet capacity)
+  std::vector<int32_t> inst;       // (8 x tet capacity) [slot][side][corner]
+  std::vector<int32_t> node_mark;  // (node capacity) the cut that listed a node
+  std::vector<int32_t> nodes;      // (node capacity) the cut tets' nodes, each once
+  std::vector<uint8_t> node_side;  // (node capacity) 1: on the positive side (phi >= 0)
+  std::vector<int32_t> twin_of;    // (node capacity) the node each new node copies
+  int32_t mark = 0;
+  void reserve(int32_t node_capacity, int32_t tet_capacity) {
+    const size_t t = size_t(tet_capacity);
+    tet_slot.resize(t, -1);
+    tets.resize(t);
+    orig.resize(4 * t);
+    inst.resize(8 * t);
+    fraction.resize(t);
+    copies.resize(size_t(tet_capacity));
+    for (auto* a : {&node_mark, &nodes, &twin_of}) a->resize(size_t(node_capacity), 0);
+    node_side.resize(size_t(node_capacity));
+  }
 };
 
 // Fragments: tets joined through shared nodes. join_tets leaves a union-find forest in parent

@@ -8,35 +8,152 @@
 
 namespace sb {
 
-int32_t world_surface(const sb_world* w, int32_t* triangles, uint8_t* crack, int32_t* tets,
-                      int32_t capacity) {
+bool tet_face_on_surface(const Topology& topo, int32_t t, int f) {
   // A face is on the boundary when no other tet has all three of its nodes; the other tets
   // that could are on the corner list of any one of them, so each test walks one short list.
+  const int32_t* tn = topo.tet_nodes.data();
+  const int32_t a = tn[4 * t + kFaceCorners[f][0]], b = tn[4 * t + kFaceCorners[f][1]],
+                c = tn[4 * t + kFaceCorners[f][2]];
+  for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0; k = topo.corner_next[size_t(k)]) {
+    const int32_t other = k >> 2;
+    if (other == t) continue;
+    const int32_t* o = tn + 4 * other;
+    const bool has_b = o[0] == b || o[1] == b || o[2] == b || o[3] == b;
+    const bool has_c = o[0] == c || o[1] == c || o[2] == c || o[3] == c;
+    if (has_b && has_c) return false;
+  }
+  return true;
+}
+
+int32_t world_surface(const sb_world* w, int32_t* triangles, uint8_t* crack, int32_t* tets,
+                      int32_t capacity) {
   const Topology& topo = w->topo;
   const int32_t* tn = topo.tet_nodes.data();
   int32_t count = 0;
   for (int32_t t = 0; t < topo.tet_count; ++t) {
     for (int f = 0; f < 4; ++f) {
-      const int32_t a = tn[4 * t + kFaceCorners[f][0]], b = tn[4 * t + kFaceCorners[f][1]],
-                    c = tn[4 * t + kFaceCorners[f][2]];
-      bool shared = false;
-      for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0 && !shared;
-           k = topo.corner_next[size_t(k)]) {
-        const int32_t other = k >> 2;
-        if (other == t) continue;
-        const int32_t* o = tn + 4 * other;
-        const bool has_b = o[0] == b || o[1] == b || o[2] == b || o[3] == b;
-        const bool has_c = o[0] == c || o[1] == c || o[2] == c || o[3] == c;
-        shared = has_b && has_c;
-      }
-      if (shared) continue;
+      if (!tet_face_on_surface(topo, t, f)) continue;
       if (count < capacity) {
         const size_t i = size_t(count);
-        if (triangles) triangles[3 * i] = a, triangles[3 * i + 1] = b, triangles[3 * i + 2] = c;
+        if (triangles)
+          for (int k = 0; k < 3; ++k) triangles[3 * i + size_t(k)] = tn[4 * t + kFaceCorners[f][k]];
         if (crack) crack[i] = (topo.tet_outer_faces[size_t(t)] >> f) & 1 ? 0 : 1;
         if (tets) tets[i] = t;
       }
       ++count;
+    }
+  }
+  return count;
+}
+
+namespace {
+
+// A polygon of up to 5 points with the level set's value at each (Sutherland & Hodgman's
+// clipping of a triangle by phi >= 0 gives at most 4).
+struct Polygon {
+  double p[5][3];
+  double phi[5];
+  int n = 0;
+  void add(const double* q, double value) {
+    for (int d = 0; d < 3; ++d) p[n][d] = q[d];
+    phi[n++] = value;
+  }
+};
+
+void clip_positive(const Polygon& in, Polygon& out) {
+  out.n = 0;
+  for (int i = 0; i < in.n; ++i) {
+    const int j = (i + 1) % in.n;
+    const double a = in.phi[i], b = in.phi[j];
+    if (a >= 0) out.add(in.p[i], a);
+    if ((a >= 0) != (b >= 0)) {
+      const double t = a / (a - b);
+      double q[3];
+      for (int d = 0; d < 3; ++d) q[d] = in.p[i][d] + t * (in.p[j][d] - in.p[i][d]);
+      out.add(q, 0);
+    }
+  }
+}
+
+}  // namespace
+
+int32_t world_cut_surface(const sb_world* w, double* positions, uint8_t* crack, int32_t* tets,
+                          int32_t capacity) {
+  const Topology& topo = w->topo;
+  if (topo.cut_copies == 0) return 0;
+  const double* x = w->pos();
+  int32_t count = 0;
+  auto emit = [&](const double* a, const double* b, const double* c, uint8_t is_crack, int32_t t) {
+    if (count < capacity) {
+      const size_t i = size_t(count);
+      if (positions)
+        for (int d = 0; d < 3; ++d) {
+          positions[9 * i + size_t(d)] = a[d];
+          positions[9 * i + 3 + size_t(d)] = b[d];
+          positions[9 * i + 6 + size_t(d)] = c[d];
+        }
+      if (crack) crack[i] = is_crack;
+      if (tets) tets[i] = t;
+    }
+    ++count;
+  };
+  for (int32_t t = 0; t < topo.tet_count; ++t) {
+    if (!(topo.tet_fraction[size_t(t)] < 1)) continue;
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
+    const double* phi = &topo.tet_phi[size_t(4 * t)];
+    // The cut face: where phi = 0 crosses the tet's edges (3 or 4 points, a convex polygon).
+    Polygon cut;
+    int pos[4], neg[4], np = 0, nn = 0;
+    for (int c = 0; c < 4; ++c) (phi[c] >= 0 ? pos[np++] : neg[nn++]) = c;
+    auto crossing = [&](int i, int j) {
+      const double s = phi[i] / (phi[i] - phi[j]);
+      double q[3];
+      for (int d = 0; d < 3; ++d)
+        q[d] = x[3 * tn[i] + d] + s * (x[3 * tn[j] + d] - x[3 * tn[i] + d]);
+      cut.add(q, 0);
+    };
+    if (np == 1 || nn == 1) {
+      const int lone = np == 1 ? pos[0] : neg[0];
+      for (int j = 0; j < 4; ++j)
+        if (j != lone) crossing(lone, j);
+    } else if (np == 2) {  // in order around the quad: p0-n0, p0-n1, p1-n1, p1-n0
+      crossing(pos[0], neg[0]);
+      crossing(pos[0], neg[1]);
+      crossing(pos[1], neg[1]);
+      crossing(pos[1], neg[0]);
+    }
+    if (cut.n >= 3) {
+      // Wound out of the material: its normal points from the positive corners to the others.
+      double mp[3] = {0, 0, 0}, mn[3] = {0, 0, 0};
+      for (int c = 0; c < 4; ++c)
+        for (int d = 0; d < 3; ++d)
+          (phi[c] >= 0 ? mp : mn)[d] += x[3 * tn[c] + d] / (phi[c] >= 0 ? np : nn);
+      const double u[3] = {cut.p[1][0] - cut.p[0][0], cut.p[1][1] - cut.p[0][1],
+                           cut.p[1][2] - cut.p[0][2]};
+      const double v[3] = {cut.p[2][0] - cut.p[0][0], cut.p[2][1] - cut.p[0][1],
+                           cut.p[2][2] - cut.p[0][2]};
+      const double nrm[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                             u[0] * v[1] - u[1] * v[0]};
+      const double out =
+          nrm[0] * (mn[0] - mp[0]) + nrm[1] * (mn[1] - mp[1]) + nrm[2] * (mn[2] - mp[2]);
+      for (int k = 1; k + 1 < cut.n; ++k) {
+        if (out >= 0)
+          emit(cut.p[0], cut.p[k], cut.p[k + 1], 1, t);
+        else
+          emit(cut.p[0], cut.p[k + 1], cut.p[k], 1, t);
+      }
+    }
+    // Its boundary faces, clipped to the material.
+    for (int f = 0; f < 4; ++f) {
+      if (!tet_face_on_surface(topo, t, f)) continue;
+      Polygon face, kept;
+      for (int k = 0; k < 3; ++k) {
+        const int c = kFaceCorners[f][k];
+        face.add(x + 3 * tn[c], phi[c]);
+      }
+      clip_positive(face, kept);
+      const uint8_t is_crack = (topo.tet_outer_faces[size_t(t)] >> f) & 1 ? 0 : 1;
+      for (int k = 1; k + 1 < kept.n; ++k) emit(kept.p[0], kept.p[k], kept.p[k + 1], is_crack, t);
     }
   }
   return count;
@@ -96,6 +213,10 @@ uint64_t world_state_hash(const sb_world* w) {
   mix_array(t.end_next, 2 * s);
   mix_array(t.end_prev, 2 * s);
   mix_array(t.node_first_end, n);
+  if (t.cut_copies > 0) {  // (cuts: the copies' material)
+    mix_array(t.tet_fraction, c / 4);
+    mix_array(t.tet_phi, c);
+  }
   // Tools, and time.
   for (const Tool& tool : w->tools) {
     const uint8_t alive = tool.alive;
@@ -119,6 +240,8 @@ void world_counts(const sb_world* world, sb_counts* out) {
   out->anchored = 0;
   for (int32_t i = 0; i < world->topo.node_count; ++i) out->anchored += world->anchored[size_t(i)];
   out->capacity_nodes = world->topo.node_capacity;
+  out->capacity_tets = world->topo.tet_capacity;
+  out->cut_tets = world->topo.cut_copies;
 }
 
 void world_stats(const sb_world* world, sb_stats* out) {

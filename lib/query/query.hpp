@@ -15,6 +15,13 @@ int32_t world_surface(const sb_world* w, int32_t* triangles, uint8_t* crack, int
 
 // Fragment of every tet (connected through shared nodes), numbered by lowest tet, into out
 // (tet_count entries); returns the number of fragments.
+// Triangles of the material's surface inside cut copies (positions, 9 a triangle): see
+// sb_world_get_cut_surface. Writes the first `capacity`, returns the count.
+int32_t world_cut_surface(const sb_world* w, double* positions, uint8_t* crack, int32_t* tets,
+                          int32_t capacity);
+// Whether face f of tet t is on the boundary (no other tet has its three nodes).
+bool tet_face_on_surface(const Topology& topo, int32_t t, int f);
+
 int32_t world_tet_fragments(const sb_world* w, int32_t* out);
 
 // The number of fragments, through the world's query scratch.

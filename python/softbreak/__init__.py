@@ -46,6 +46,7 @@ __all__ = [
     "StepEvents",
     "MeshQuality",
     "Surface",
+    "CutSurface",
     "Wrench",
     "Renderer",
     "write_png",
@@ -162,6 +163,8 @@ class Counts:
     tets: int
     anchored: int
     capacity_nodes: int  #: room reserved for nodes, splits included
+    capacity_tets: int  #: room reserved for tets, cut copies included
+    cut_tets: int  #: tets holding part of their material (copies made by cuts)
 
 
 @dataclass(frozen=True)
@@ -170,6 +173,7 @@ class StepEvents:
 
     splits: int  #: node splits by fracture during the last step() call
     splits_deferred: int  #: over-stretched springs left for later by the budget
+    tets_cut: int  #: tets cut (by fracture or a blade) during the call
     warnings: Dict[str, int]  #: warnings raised during the last call, by kind
 
 
@@ -204,6 +208,15 @@ class MeshQuality:
     worst_radius_edge_tet: int
     min_height_edge_ratio: float  #: smallest height over longest edge (regular: 0.816)
     min_height_tet: int
+
+
+@dataclass(frozen=True)
+class CutSurface:
+    """The material's surface inside cut tets, in world coordinates at the current positions."""
+
+    triangles: np.ndarray  #: (F, 3, 3) float64 corner positions, wound out of the material
+    crack: np.ndarray  #: (F,) bool: a crack face (the cut itself, or inside the body)
+    tets: np.ndarray  #: (F,) int32: the cut tet each triangle lies in
 
 
 @dataclass(frozen=True)
@@ -255,6 +268,7 @@ class World:
     mass_split: "conserve" (a split shares the node's mass) or "duplicate" (the paper).
     fragment_contact: keep the nodes of one fragment out of the tets of every other.
     max_nodes: room reserved for nodes incl. future splits; 0 = 4 x tets.
+    max_tets: room reserved for tets incl. the copies cuts make; 0 = 2 x tets.
     max_kinetic_energy: a step above it is unstable; 0 = total mass x (1000 body diagonals per
         second)^2 / 2.
     sleep_speed, sleep_time, sleep_margin: sleeping (0 = off): slow nodes far from tools stop
@@ -295,6 +309,7 @@ class World:
         mass_split: Union[str, int] = "conserve",
         fragment_contact: bool = False,
         max_nodes: int = 0,
+        max_tets: int = 0,
         max_kinetic_energy: float = 0.0,
         sleep_speed: float = 0.0,
         sleep_time: float = 0.1,
@@ -487,13 +502,32 @@ class World:
         )
         return out.value
 
+    def cut_plane(self, point: Vec3, plane_normal: Vec3) -> int:
+        """Cuts the bodies by the plane through point with normal plane_normal, finer than the
+        mesh (sb_world_cut_plane, the virtual node algorithm); returns the number of tets cut.
+        Refused (SB_ERR_INVALID) for a zero or non-finite normal, SB_ERR_CAPACITY with the world
+        unchanged if max_tets or max_nodes leave no room."""
+        out = ctypes.c_int32()
+        _check(
+            _lib.sb_world_cut_plane(
+                self._w,
+                _arr(_vec(point, 3, "point"), ctypes.c_double, 3),
+                _arr(_vec(plane_normal, 3, "plane_normal"), ctypes.c_double, 3),
+                ctypes.byref(out),
+            )
+        )
+        return out.value
+
     # --- queries --------------------------------------------------------------------------
     @property
     def counts(self) -> Counts:
-        """Current sizes: nodes, springs, tets, anchored, capacity_nodes."""
+        """Current sizes: nodes, springs, tets, anchored, capacity_nodes, capacity_tets,
+        cut_tets."""
         c = _capi.Counts()
         _check(_lib.sb_world_get_counts(self._w, ctypes.byref(c)))
-        return Counts(c.nodes, c.springs, c.tets, c.anchored, c.capacity_nodes)
+        return Counts(
+            c.nodes, c.springs, c.tets, c.anchored, c.capacity_nodes, c.capacity_tets, c.cut_tets
+        )
 
     @property
     def node_count(self) -> int:
@@ -640,6 +674,28 @@ class World:
         )
         return Surface(tris, crack.view(np.bool_), tets)
 
+    def cut_surface(self) -> CutSurface:
+        """The material's surface inside cut tets (sb_world_get_cut_surface): triangles in world
+        coordinates, their crack flags and the tet of each; draw them instead of surface()'s
+        faces of those tets."""
+        count = ctypes.c_int32()
+        _check(_lib.sb_world_get_cut_surface(self._w, None, None, None, 0, ctypes.byref(count)))
+        n = count.value
+        pos = np.empty((n, 3, 3), dtype=np.float64)
+        crack = np.empty(n, dtype=np.uint8)
+        tets = np.empty(n, dtype=np.int32)
+        _check(
+            _lib.sb_world_get_cut_surface(
+                self._w,
+                _ptr(pos, ctypes.c_double),
+                _ptr(crack, ctypes.c_uint8),
+                _ptr(tets, ctypes.c_int32),
+                n,
+                ctypes.byref(count),
+            )
+        )
+        return CutSurface(pos, crack.view(np.bool_), tets)
+
     @property
     def mesh_quality(self) -> MeshQuality:
         """Shape quality of the bodies at rest; SB_ERR_STATE with no body."""
@@ -652,7 +708,9 @@ class World:
         """What happened during the last step() call."""
         e = _capi.StepEvents()
         _check(_lib.sb_world_get_events(self._w, ctypes.byref(e)))
-        return StepEvents(e.splits, e.splits_deferred, dict(zip(WARNINGS, e.warnings)))
+        return StepEvents(
+            e.splits, e.splits_deferred, e.tets_cut, dict(zip(WARNINGS, e.warnings))
+        )
 
     def warning_count(self, warning: Union[str, int]) -> int:
         """Total warnings of one kind (a name of WARNINGS, or its value) since creation."""
@@ -799,7 +857,14 @@ def _fill_world_def(d, fields: Dict[str, object]) -> None:
             d.integrator = _enum(v, _INTEGRATORS, "integrator")
         elif f == "mass_split":
             d.mass_split = _enum(v, _MASS_SPLITS, "mass_split")
-        elif f in ("substeps", "cg_max_iterations", "max_splits_per_step", "max_nodes", "threads"):
+        elif f in (
+            "substeps",
+            "cg_max_iterations",
+            "max_splits_per_step",
+            "max_nodes",
+            "max_tets",
+            "threads",
+        ):
             n = int(v)
             # an int32_t in the C struct: ctypes would keep the low 32 bits of a larger value
             if not -(2**31) <= n < 2**31:

@@ -41,6 +41,7 @@ class WorldDef(Structure):
         ("mass_split", c_int),
         ("fragment_contact", c_int32),
         ("max_nodes", c_int32),
+        ("max_tets", c_int32),
         ("max_kinetic_energy", c_double),
         ("sleep_speed", c_double),
         ("sleep_time", c_double),
@@ -78,6 +79,8 @@ class Counts(Structure):
         ("tets", c_int32),
         ("anchored", c_int32),
         ("capacity_nodes", c_int32),
+        ("capacity_tets", c_int32),
+        ("cut_tets", c_int32),
     ]
 
 
@@ -102,6 +105,7 @@ class StepEvents(Structure):
     _fields_ = [
         ("splits", c_int32),
         ("splits_deferred", c_int32),
+        ("tets_cut", c_int32),
         ("warnings", c_int32 * WARN_COUNT),
     ]
 
@@ -207,6 +211,7 @@ _sig("sb_tool_get_def", c_int, _p, c_int32, POINTER(ToolDef))
 _sig("sb_tool_get_pose", c_int, _p, c_int32, POINTER(Pose))
 _sig("sb_tool_get_wrench", c_int, _p, c_int32, _dp, _dp, _ip)
 _sig("sb_world_split_node", c_int, _p, c_int32, _dp, _ip)
+_sig("sb_world_cut_plane", c_int, _p, _dp, _dp, _ip)
 _sig("sb_world_get_counts", c_int, _p, POINTER(Counts))
 _sig("sb_world_fragment_count", c_int, _p, _ip)
 _sig("sb_world_get_tet_fragments", c_int, _p, _ip, c_int32)
@@ -220,6 +225,7 @@ _sig("sb_world_get_tets", c_int, _p, _ip, c_int32)
 _sig("sb_world_get_springs", c_int, _p, _ip, _dp, c_int32)
 _sig("sb_world_get_spring_stiffness", c_int, _p, _dp, c_int32)
 _sig("sb_world_get_surface", c_int, _p, _ip, _u8p, _ip, c_int32, _ip)
+_sig("sb_world_get_cut_surface", c_int, _p, _dp, _u8p, _ip, c_int32, _ip)
 _sig("sb_world_get_mesh_quality", c_int, _p, POINTER(MeshQuality))
 _sig("sb_world_get_events", c_int, _p, POINTER(StepEvents))
 _sig("sb_world_warning_count", c_int, _p, c_int, POINTER(c_int64))

@@ -203,6 +203,29 @@ def test_anchors_tools_and_the_force():
         t.set_pose((0, 0, 0))
 
 
+def test_cut_plane_and_cut_surface():
+    w = box_world()
+    c0 = w.counts
+    assert c0.capacity_tets == 2 * c0.tets and c0.cut_tets == 0
+    assert len(w.cut_surface().triangles) == 0
+    cut = w.cut_plane((0.0437, 0.05, 0.02), (1, 0, 0))
+    c1 = w.counts
+    assert cut > 100 and c1.cut_tets == 2 * cut and w.fragment_count == 2
+    assert c1.tets == c0.tets + cut and c1.nodes > c0.nodes
+    assert w.stats.total_mass == pytest.approx(7.26, abs=1e-12)
+    cs = w.cut_surface()
+    on_cut = cs.triangles[cs.crack]
+    assert len(on_cut) > 0 and np.all(np.abs(on_cut[..., 0] - 0.0437) < 1e-12)
+    assert set(np.unique(cs.tets)) <= set(range(c1.tets))
+    with pytest.raises(softbreak.Error, match="plane_normal"):
+        w.cut_plane((0, 0, 0), (0, 0, 0))
+    small = softbreak.World(max_tets=2500)
+    small.add_box()
+    with pytest.raises(softbreak.Error, match="max_tets"):
+        small.cut_plane((0.0437, 0.05, 0.02), (1, 0, 0))
+    assert small.counts.tets == 2500
+
+
 def test_split_node_events_warnings_and_stats():
     w = box_world()
     v0 = w.topology_version
@@ -344,7 +367,7 @@ def test_struct_layouts_round_trip_through_c():
         cg_max_iterations=50, cg_tolerance=1e-6, inversion_guard=False, guard_distance=0.2,
         guard_force=2.0, fracture=False, max_splits_per_step=8, mass_split="duplicate",
         fragment_contact=True,
-        max_nodes=5000, max_kinetic_energy=100.0, sleep_speed=0.01, sleep_time=0.2,
+        max_nodes=5000, max_tets=9000, max_kinetic_energy=100.0, sleep_speed=0.01, sleep_time=0.2,
         sleep_margin=0.003, threads=2, guard_ramp=0.5,
     )  # fmt: skip
     assert set(wd) == set(softbreak.default_world_def())

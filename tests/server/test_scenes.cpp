@@ -146,6 +146,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(mass_split, "\"duplicate\"", d.mass_split == SB_MASS_SPLIT_DUPLICATE),
     FIELD_CASE(fragment_contact, "true", d.fragment_contact == 1),
     FIELD_CASE(max_nodes, "1000", d.max_nodes == 1000),
+    FIELD_CASE(max_tets, "6000", d.max_tets == 6000),
     FIELD_CASE(max_kinetic_energy, "2", d.max_kinetic_energy == 2),
     FIELD_CASE(sleep_speed, "0.01", d.sleep_speed == 0.01),
     FIELD_CASE(sleep_time, "0.2", d.sleep_time == 0.2),

@@ -1,0 +1,392 @@
+#include "fracture/cut.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "fracture/split.hpp"
+#include "state/nodes.hpp"
+
+namespace sb {
+
+namespace {
+
+// |det| of four points in barycentric coordinates: the volume of their tet as a share of the
+// tet they are coordinates in.
+double bary_volume(const double a[4], const double b[4], const double c[4], const double d[4]) {
+  auto det3 = [](double m00, double m01, double m02, double m10, double m11, double m12, double m20,
+                 double m21, double m22) {
+    return m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) +
+           m02 * (m10 * m21 - m11 * m20);
+  };
+  // Barycentric coordinates sum to 1, so the 4x4 determinant is that of the differences' first
+  // three coordinates.
+  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+  const double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+  const double w[3] = {d[0] - a[0], d[1] - a[1], d[2] - a[2]};
+  return std::fabs(det3(u[0], u[1], u[2], v[0], v[1], v[2], w[0], w[1], w[2]));
+}
+
+// The point where the plane crosses edge i-j (phi[i] >= 0 > phi[j]), in barycentric coordinates.
+void crossing(const double phi[4], int i, int j, double out[4]) {
+  const double t = phi[i] / (phi[i] - phi[j]);  // in [0, 1): from i towards j
+  for (int k = 0; k < 4; ++k) out[k] = 0;
+  out[i] = 1 - t;
+  out[j] = t;
+}
+
+// One copy of a tet around a node during the search for which copies share the node.
+struct StarItem {
+  int32_t tet;
+  int8_t side;  // 0: a whole tet (uncut here), 1: the positive side's copy, 2: the negative's
+  int8_t corner;
+  bool material_at_node;
+  int32_t parent;  // union-find
+};
+struct StarFace {
+  uint64_t key;  // the face's two other nodes
+  int32_t item;
+  bool material;
+};
+
+int32_t find_root(StarItem* items, int32_t i) {
+  while (items[i].parent != i) {
+    items[i].parent = items[items[i].parent].parent;
+    i = items[i].parent;
+  }
+  return i;
+}
+void join(StarItem* items, int32_t a, int32_t b) {
+  a = find_root(items, a), b = find_root(items, b);
+  if (a != b) items[std::max(a, b)].parent = std::min(a, b);
+}
+
+struct EdgeBefore {
+  int32_t a, b;
+  double rest, rest_made, share;
+};
+
+}  // namespace
+
+double tet_positive_fraction(const double phi[4]) {
+  int pos[4], neg[4], np = 0, nn = 0;
+  for (int i = 0; i < 4; ++i) (phi[i] >= 0 ? pos[np++] : neg[nn++]) = i;
+  if (nn == 0) return 1;
+  if (np == 0) return 0;
+  if (np == 1 || nn == 1) {
+    // A corner cut off: a tet similar in its three edges, each shortened to phi_i/(phi_i-phi_j).
+    const int i = np == 1 ? pos[0] : neg[0];
+    double f = 1;
+    for (int j = 0; j < 4; ++j)
+      if (j != i) f *= phi[i] / (phi[i] - phi[j]);
+    return np == 1 ? f : 1 - f;
+  }
+  // Two and two: the positive part is a prism from the positive corners' triangles of crossings
+  // (its quads lie in the tet's faces and the plane, so three tets fill it exactly).
+  const double e[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+  double a1[4], a2[4], b1[4], b2[4];
+  crossing(phi, pos[0], neg[0], a1);
+  crossing(phi, pos[0], neg[1], a2);
+  crossing(phi, pos[1], neg[0], b1);
+  crossing(phi, pos[1], neg[1], b2);
+  const double* a0 = e[pos[0]];
+  const double* b0 = e[pos[1]];
+  return bary_volume(a0, a1, a2, b2) + bary_volume(a0, a1, b1, b2) + bary_volume(a0, b0, b1, b2);
+}
+
+int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
+                     const int32_t* list, int32_t list_count) {
+  Topology& topo = w->topo;
+  CutWork& cw = w->cut_work;
+  const double* x = w->pos();
+  auto phi_of = [&](int32_t n) {
+    const double* p = x + 3 * n;
+    return (p[0] - point[0]) * normal[0] + (p[1] - point[1]) * normal[1] +
+           (p[2] - point[2]) * normal[2];
+  };
+
+  // 1. The tets the plane crosses, their material fractions and the copies they get.
+  int32_t cut = 0, new_tets = 0;
+  const int32_t total = list ? list_count : topo.tet_count;
+  for (int32_t i = 0; i < total; ++i) {
+    const int32_t t = list ? list[i] : i;
+    if (topo.tet_fraction[size_t(t)] < 1 || cw.tet_slot[size_t(t)] >= 0) continue;
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
+    double phi[4];
+    bool pos = false, neg = false;
+    for (int c = 0; c < 4; ++c) {
+      phi[c] = phi_of(tn[c]);
+      (phi[c] >= 0 ? pos : neg) = true;
+    }
+    if (!(pos && neg)) continue;
+    const double fp = tet_positive_fraction(phi);
+    const uint8_t copies =
+        uint8_t((fp >= kCutMinFraction ? 1 : 0) | (1 - fp >= kCutMinFraction ? 2 : 0));
+    const int32_t slot = cut++;
+    cw.tet_slot[size_t(t)] = slot;
+    cw.tets[size_t(slot)] = t;
+    cw.fraction[size_t(slot)] = fp;
+    cw.copies[size_t(slot)] = copies;
+    for (int c = 0; c < 4; ++c) cw.orig[size_t(4 * slot + c)] = tn[c];
+    if (copies == 3) ++new_tets;
+  }
+  auto abandon = [&](int32_t code) {
+    for (int32_t s = 0; s < cut; ++s) cw.tet_slot[size_t(cw.tets[size_t(s)])] = -1;
+    return code;
+  };
+  if (cut == 0) return 0;
+  if (int64_t(topo.tet_count) + new_tets > topo.tet_capacity) return abandon(kCutNoRoomTets);
+
+  // 2. The cut tets' nodes, each once, with their side.
+  if (cw.mark == INT32_MAX) {
+    std::fill(cw.node_mark.begin(), cw.node_mark.end(), 0);
+    cw.mark = 0;
+  }
+  const int32_t mark = ++cw.mark;
+  int32_t node_count = 0;
+  for (int32_t s = 0; s < 4 * cut; ++s) {
+    const int32_t n = cw.orig[size_t(s)];
+    if (cw.node_mark[size_t(n)] == mark) continue;
+    cw.node_mark[size_t(n)] = mark;
+    cw.nodes[size_t(node_count++)] = n;
+    cw.node_side[size_t(n)] = phi_of(n) >= 0 ? 1 : 0;
+  }
+
+  // 3. Around each node, which copies share it: copies of tets that meet in a face with
+  // material on it (both sides of the face) are one piece there; every copy with material at
+  // the node itself keeps the node, each other piece gets a virtual node of its own. Nothing
+  // changes yet, so a refusal leaves the world as it was.
+  StarItem items[kCutMaxStar];
+  StarFace faces[3 * kCutMaxStar];
+  int32_t added = 0;
+  for (int32_t i = 0; i < node_count; ++i) {
+    const int32_t n = cw.nodes[size_t(i)];
+    const bool n_pos = cw.node_side[size_t(n)] != 0;
+    int32_t m = 0;
+    for (int32_t c = topo.node_first_corner[size_t(n)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+      const int32_t t = c >> 2, slot = cw.tet_slot[size_t(t)];
+      const int8_t k = int8_t(c & 3);
+      const uint8_t copies = slot >= 0 ? cw.copies[size_t(slot)] : 0;
+      for (int8_t side = 0; side <= 2; ++side) {
+        if (slot < 0 ? side != 0 : side == 0 || !(copies & (1 << (side - 1)))) continue;
+        if (m == kCutMaxStar) return abandon(kCutStarTooLarge);
+        const bool material = side == 0 || (side == 1) == n_pos;
+        items[m] = StarItem{t, side, k, material, m};
+        ++m;
+      }
+    }
+    // The three faces of each copy that hold the node, keyed by their two other nodes.
+    int32_t nf = 0;
+    for (int32_t j = 0; j < m; ++j) {
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * items[j].tet)];
+      int32_t other[3], no = 0;
+      for (int c = 0; c < 4; ++c)
+        if (c != items[j].corner) other[no++] = tn[c];
+      for (int f = 0; f < 3; ++f) {
+        const int32_t u = other[f], v = other[(f + 1) % 3];
+        bool material = items[j].side == 0;
+        if (!material) {
+          const uint8_t want = items[j].side == 1 ? 1 : 0;
+          material = uint8_t(n_pos) == want || cw.node_side[size_t(u)] == want ||
+                     cw.node_side[size_t(v)] == want;
+        }
+        faces[nf++] = StarFace{
+            (uint64_t(uint32_t(std::min(u, v))) << 32) | uint32_t(std::max(u, v)), j, material};
+      }
+    }
+    std::sort(faces, faces + nf, [](const StarFace& l, const StarFace& r) {
+      return l.key != r.key ? l.key < r.key : l.item < r.item;
+    });
+    for (int32_t a = 0; a < nf;) {
+      int32_t b = a;
+      while (b < nf && faces[b].key == faces[a].key) ++b;
+      // Two copies' materials meet on the face when both have some there and, if both are
+      // copies of cut tets, on the same side of the plane (its two sides' parts of the face are
+      // apart); a whole tet has the whole face.
+      for (int32_t p = a; p < b; ++p)
+        for (int32_t q = p + 1; q < b; ++q) {
+          const StarItem &ip = items[faces[p].item], &iq = items[faces[q].item];
+          if (faces[p].material && faces[q].material && ip.tet != iq.tet &&
+              (ip.side == 0 || iq.side == 0 || ip.side == iq.side))
+            join(items, faces[p].item, faces[q].item);
+        }
+      a = b;
+    }
+    int32_t keep = -1;
+    for (int32_t j = 0; j < m; ++j)
+      if (items[j].material_at_node) {
+        if (keep < 0) keep = j;
+        join(items, keep, j);
+      }
+    const int32_t keep_root = find_root(items, keep < 0 ? 0 : keep);
+    // A virtual node for each other piece, numbered in the order of the pieces' first copies
+    // (a root is its piece's lowest item, so the first of the piece met in order).
+    int32_t piece_node[kCutMaxStar];
+    for (int32_t j = 0; j < m; ++j) {
+      const int32_t root = find_root(items, j);
+      if (root == j) {
+        if (root == keep_root) {
+          piece_node[j] = n;
+        } else {
+          if (int64_t(topo.node_count) + added >= topo.node_capacity)
+            return abandon(kCutNoRoomNodes);
+          cw.twin_of[size_t(added)] = n;
+          piece_node[j] = topo.node_count + added++;
+        }
+      }
+      if (items[j].side != 0) {
+        const int32_t slot = cw.tet_slot[size_t(items[j].tet)];
+        cw.inst[size_t(8 * slot + 4 * (items[j].side - 1) + items[j].corner)] = piece_node[root];
+      }
+    }
+  }
+
+  // 4. The virtual nodes: where their node is, moving with it, massless until their corners come.
+  const int32_t first_new = topo.node_count;
+  for (int32_t j = 0; j < added; ++j) {
+    const int32_t q = first_new + j, p = cw.twin_of[size_t(j)];
+    for (int d = 0; d < 3; ++d) {
+      for (auto& buf : w->x) buf[size_t(3 * q + d)] = buf[size_t(3 * p + d)];
+      for (auto& buf : w->v) buf[size_t(3 * q + d)] = buf[size_t(3 * p + d)];
+      w->rest[size_t(3 * q + d)] = w->rest[size_t(3 * p + d)];
+      w->f[size_t(3 * q + d)] = 0;
+    }
+    topo.node_first_corner[size_t(q)] = -1;
+    topo.node_first_end[size_t(q)] = -1;
+    w->mass[size_t(q)] = 0;
+    node_init(w, q, w->anchored[size_t(p)]);
+  }
+  topo.node_count += added;
+  for (int32_t i = 0; i < node_count; ++i) node_wake(w, cw.nodes[size_t(i)]);
+  w->listed_values_stale = true;
+
+  // 5. Each cut tet: its springs lose its share, its first copy takes its slot and the second
+  // is appended, and each copy's edges gain their share of k scaled by the copy's material.
+  const bool material = topo.material_springs;
+  for (int32_t slot = 0; slot < cut; ++slot) {
+    const int32_t t = cw.tets[size_t(slot)];
+    const int32_t* orig = &cw.orig[size_t(4 * slot)];
+    EdgeBefore edge[6];
+    for (int e = 0; e < 6; ++e) {
+      EdgeBefore& eb = edge[e];
+      eb.a = orig[kEdgeCorners[e][0]];
+      eb.b = orig[kEdgeCorners[e][1]];
+      const int32_t s = topo.find_spring(eb.a, eb.b);
+      if (s < 0) {  // every tet edge has its spring; stay correct anyway
+        double d2 = 0;
+        for (int d = 0; d < 3; ++d) {
+          const double dd = w->rest[size_t(3 * eb.a + d)] - w->rest[size_t(3 * eb.b + d)];
+          d2 += dd * dd;
+        }
+        eb.rest = eb.rest_made = std::sqrt(d2);
+        eb.share = material ? 0 : topo.paper_k;
+        continue;
+      }
+      eb.rest = topo.spring_rest[size_t(s)];
+      eb.rest_made = topo.spring_rest0[size_t(s)];
+      // the paper's mode: the tet's share is the spring's k over the tets holding it (as a split
+      // takes it); with a material each tet knows its own (tet_edge_k, set again below)
+      eb.share = material ? 0 : topo.spring_k[size_t(s)] / double(topo.spring_tets[size_t(s)]);
+      if (!material) topo.spring_k[size_t(s)] -= eb.share;
+      if (--topo.spring_tets[size_t(s)] == 0) topo.remove_spring(s);
+    }
+    const uint8_t copies = cw.copies[size_t(slot)];
+    const double fp = cw.fraction[size_t(slot)];
+    const int first_side = copies & 1 ? 0 : 1;  // 0: positive
+    // The corners of the first copy move in place; the second copy is appended.
+    int32_t t2 = -1;
+    if (copies == 3) {
+      const int32_t* n2 = &cw.inst[size_t(8 * slot + 4)];
+      t2 = topo.append_tet_like(t, n2);
+    }
+    for (int c = 0; c < 4; ++c) {
+      const int32_t node = cw.inst[size_t(8 * slot + 4 * first_side + c)];
+      if (node != orig[c]) {
+        topo.unlink_corner(4 * t + c);
+        topo.link_corner(4 * t + c, node);
+      }
+    }
+    if (copies == 3) {
+      // Corner masses and stiffness by material volume; the level sets face each copy's material.
+      for (int c = 0; c < 4; ++c) {
+        double m1, m2;
+        const double cm = topo.corner_mass[size_t(4 * t + c)];
+        share_exactly(cm, (1 - fp) * cm, &m1, &m2);
+        topo.corner_mass[size_t(4 * t + c)] = m1;
+        topo.corner_mass[size_t(4 * t2 + c)] = m2;
+      }
+      const double phi_scale[2] = {1, -1};
+      for (int copy = 0; copy < 2; ++copy) {
+        const int32_t tt = copy == 0 ? t : t2;
+        const double f = copy == 0 ? fp : 1 - fp;
+        topo.tet_fraction[size_t(tt)] = f;
+        for (int e = 0; e < 6; ++e) topo.tet_edge_k[size_t(6 * tt + e)] *= f;
+        topo.tet_k[size_t(tt)] *= f;
+        for (int c = 0; c < 4; ++c)
+          topo.tet_phi[size_t(4 * tt + c)] = phi_scale[copy] * phi_of(orig[c]);
+      }
+      topo.cut_copies += 2;
+    }
+    // (one copy: the tet keeps all its material and moves its far corners to virtual nodes)
+    for (int copy = 0; copy < (copies == 3 ? 2 : 1); ++copy) {
+      const int32_t tt = copy == 0 ? t : t2;
+      const double f = copies == 3 ? (copy == 0 ? fp : 1 - fp) : 1.0;
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * tt)];
+      for (int e = 0; e < 6; ++e) {
+        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+        int32_t s = topo.find_spring(a, b);
+        if (s >= 0) {
+          ++topo.spring_tets[size_t(s)];
+          if (!material) topo.spring_k[size_t(s)] += f * edge[e].share;
+        } else {
+          s = topo.add_spring(a, b, edge[e].rest, 1, material ? 0 : f * edge[e].share);
+          topo.spring_rest0[size_t(s)] = edge[e].rest_made;
+        }
+      }
+    }
+  }
+  if (!material) topo.k_shared = true;
+
+  // 6. With a material, every spring the cut touched is the sum of its tets' shares again.
+  if (material) {
+    for (int32_t slot = 0; slot < cut; ++slot) {
+      const int32_t* orig = &cw.orig[size_t(4 * slot)];
+      for (int e = 0; e < 6; ++e) {
+        const int32_t a = orig[kEdgeCorners[e][0]], b = orig[kEdgeCorners[e][1]];
+        const int32_t s = topo.find_spring(a, b);
+        if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+      }
+      for (int copy = 0; copy < 2; ++copy) {
+        const int32_t* tn = &cw.inst[size_t(8 * slot + 4 * copy)];
+        if (!(cw.copies[size_t(slot)] & (1 << copy))) continue;
+        for (int e = 0; e < 6; ++e) {
+          const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+          const int32_t s = topo.find_spring(a, b);
+          if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+        }
+      }
+    }
+  }
+
+  // 7. Masses: each virtual node takes what its corners carry from its node's mass, shared so
+  // that the node and its copies sum to the node's mass exactly (their velocities are equal, so
+  // momentum is kept too).
+  for (int32_t j = 0; j < added; ++j) {
+    const int32_t q = first_new + j, p = cw.twin_of[size_t(j)];
+    double carried = 0;
+    for (int32_t c = topo.node_first_corner[size_t(q)]; c >= 0; c = topo.corner_next[size_t(c)])
+      carried += topo.corner_mass[size_t(c)];
+    double mp, mq;
+    share_exactly(w->mass[size_t(p)], std::min(carried, w->mass[size_t(p)]), &mp, &mq);
+    w->mass[size_t(p)] = mp;
+    w->mass[size_t(q)] = mq;
+  }
+  for (int32_t i = 0; i < node_count; ++i) node_refresh_coefficients(w, cw.nodes[size_t(i)]);
+  for (int32_t j = 0; j < added; ++j) node_refresh_coefficients(w, first_new + j);
+
+  for (int32_t s = 0; s < cut; ++s) cw.tet_slot[size_t(cw.tets[size_t(s)])] = -1;
+  w->events.tets_cut += cut;
+  ++w->topology_version;
+  return cut;
+}
+
+}  // namespace sb

@@ -1,0 +1,346 @@
+// Cuts inside tets (fracture/cut.hpp, the virtual node algorithm): a scripted planar cut, its
+// conservation of mass and momentum, forces at the instant of the cut, the cut surface on the
+// plane, stepping after a cut, refusals that leave the world as it was.
+#include "counting_alloc.hpp"  // so that a test can assert a cut made no allocation
+#include "fracture/cut.hpp"
+#include "physics/springs.hpp"
+#include "support.hpp"
+
+namespace {
+
+const double kCell = 0.01;  // the paper block's cell (10 cm / 10)
+
+struct Snapshot {
+  int32_t nodes;
+  std::vector<double> mass;
+};
+Snapshot snapshot(const sb_world* w) {
+  return {w->topo.node_count,
+          std::vector<double>(w->mass.begin(), w->mass.begin() + w->topo.node_count)};
+}
+
+// Every node the last cut copied and its virtual copies sum to the node's old mass exactly
+// (added in the order share_exactly makes exact: the node, then its copies last to first).
+void check_mass_shared_exactly(const sb_world* w, const Snapshot& before) {
+  const int32_t added = w->topo.node_count - before.nodes;
+  std::vector<std::vector<int32_t>> copies(size_t(before.nodes));
+  for (int32_t j = 0; j < added; ++j)
+    copies[size_t(w->cut_work.twin_of[size_t(j)])].push_back(before.nodes + j);
+  for (int32_t i = 0; i < before.nodes; ++i) {
+    double sum = w->mass[size_t(i)];
+    for (auto it = copies[size_t(i)].rbegin(); it != copies[size_t(i)].rend(); ++it)
+      sum += w->mass[size_t(*it)];
+    if (sum != before.mass[size_t(i)])
+      fail_msg("node %d: mass %.17g became %.17g with its %zu copies", i, before.mass[size_t(i)],
+               sum, copies[size_t(i)].size());
+    for (int32_t q : copies[size_t(i)])
+      if (!(w->mass[size_t(q)] > 0)) fail_msg("virtual node %d has mass %g", q, w->mass[size_t(q)]);
+  }
+}
+
+sb_world* free_paper_block(sb_world_def def = sb_default_world_def()) {
+  def.gravity[2] = 0;
+  return sbt::paper_world(def, false);
+}
+
+int32_t fragments(const sb_world* w) {
+  int32_t n = 0;
+  SB_CHECK(sb_world_fragment_count(w, &n));
+  return n;
+}
+
+}  // namespace
+
+// The material fraction of a linear level set in a tet: known values, symmetry, and a Monte
+// Carlo estimate for random level sets of every sign pattern.
+static void test_positive_fraction(void**) {
+  const double corner[4] = {1, -1, -1, -1};
+  assert_true(std::fabs(sb::tet_positive_fraction(corner) - 0.125) < 1e-15);
+  const double half[4] = {1, 1, -1, -1};
+  assert_true(std::fabs(sb::tet_positive_fraction(half) - 0.5) < 1e-15);
+  sbt::Rng rng(7);
+  for (int trial = 0; trial < 200; ++trial) {
+    double phi[4], neg[4];
+    for (int c = 0; c < 4; ++c) phi[c] = rng.range(-1, 1), neg[c] = -phi[c];
+    const double f = sb::tet_positive_fraction(phi);
+    if (std::fabs(f + sb::tet_positive_fraction(neg) - 1) > 1e-12)
+      fail_msg("trial %d: fractions of the two sides sum to %.17g", trial,
+               f + sb::tet_positive_fraction(neg));
+    if (trial % 20 != 0) continue;
+    int inside = 0;
+    const int samples = 200000;
+    for (int k = 0; k < samples; ++k) {
+      // uniform in the tet: sorted uniforms give barycentric coordinates
+      double u[3] = {rng.uniform(), rng.uniform(), rng.uniform()};
+      std::sort(u, u + 3);
+      const double b[4] = {u[0], u[1] - u[0], u[2] - u[1], 1 - u[2]};
+      inside += b[0] * phi[0] + b[1] * phi[1] + b[2] * phi[2] + b[3] * phi[3] >= 0;
+    }
+    const double mc = double(inside) / samples;
+    if (std::fabs(mc - f) > 0.005)
+      fail_msg("trial %d: fraction %.5f, Monte Carlo %.5f", trial, f, mc);
+  }
+}
+
+// A plane through the paper block, off the lattice's planes: two fragments whose cut faces lie
+// on the plane, mass shared exactly, momentum kept, a valid topology, and no allocation.
+static void test_cut_plane_through_block(void**) {
+  for (int material = 0; material < 2; ++material) {
+    sb_world_def def = sb_default_world_def();
+    if (material) def.youngs_modulus = 4500;
+    sb_world* w = free_paper_block(def);
+    // give the body a velocity field so that momentum is not trivially zero
+    std::vector<double> x(size_t(3 * w->topo.node_count)), v(x.size());
+    SB_CHECK(sb_world_get_positions(w, x.data(), w->topo.node_count));
+    for (int32_t i = 0; i < w->topo.node_count; ++i)
+      for (int d = 0; d < 3; ++d) v[size_t(3 * i + d)] = 0.01 * (d + 1) + 0.1 * x[size_t(3 * i)];
+    SB_CHECK(sb_world_set_state(w, x.data(), v.data(), w->topo.node_count));
+    sb_stats s0;
+    SB_CHECK(sb_world_get_stats(w, &s0));
+    const Snapshot before = snapshot(w);
+    assert_int_equal(fragments(w), 1);
+
+    const double point[3] = {0.0437, 0.05, 0.02}, normal[3] = {1, 0.3, 0.1};
+    int32_t cut = 0;
+    const long a0 = sbt::allocations();
+    SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+    assert_int_equal(sbt::allocations(), a0);
+    std::printf("material %d: %d tets cut, %d virtual nodes\n", material, cut,
+                w->topo.node_count - before.nodes);
+    assert_true(cut > 100);
+    assert_int_equal(fragments(w), 2);
+    sbt::check_topology(w);
+    check_mass_shared_exactly(w, before);
+    sb_stats s1;
+    SB_CHECK(sb_world_get_stats(w, &s1));
+    assert_true(std::fabs(s1.total_mass - s0.total_mass) <= 4e-16 * s0.total_mass);
+    for (int d = 0; d < 3; ++d) assert_true(std::fabs(s1.momentum[d] - s0.momentum[d]) <= 1e-14);
+    sb_counts c;
+    SB_CHECK(sb_world_get_counts(w, &c));
+    // every cut tet with material on both sides became two copies; the rest kept theirs whole
+    assert_true(c.cut_tets > 0 && c.cut_tets % 2 == 0 && c.cut_tets <= 2 * cut);
+    assert_int_equal(c.capacity_tets, 2 * 2500);
+
+    // The cut faces lie on the plane (within 1 % of a cell; they are on it to rounding), each
+    // fragment's nodes where it has material are on its side, and the cut surface closes the
+    // fragments' surfaces where copies are cut.
+    int32_t tris = 0;
+    SB_CHECK(sb_world_get_cut_surface(w, nullptr, nullptr, nullptr, 0, &tris));
+    std::vector<double> pos(size_t(9 * tris));
+    std::vector<uint8_t> crack(static_cast<size_t>(tris));
+    std::vector<int32_t> tets(static_cast<size_t>(tris));
+    SB_CHECK(sb_world_get_cut_surface(w, pos.data(), crack.data(), tets.data(), tris, &tris));
+    const double nl = std::sqrt(1 + 0.09 + 0.01);
+    double worst = 0, cut_area = 0;
+    int32_t cut_faces = 0;
+    for (int32_t i = 0; i < tris; ++i) {
+      if (!crack[size_t(i)]) continue;
+      const double* p = &pos[size_t(9 * i)];
+      bool on_plane = true;
+      for (int k = 0; k < 3; ++k) {
+        double dist = 0;
+        for (int d = 0; d < 3; ++d) dist += (p[3 * k + d] - point[d]) * normal[d] / nl;
+        worst = std::max(worst, std::fabs(dist));
+        on_plane = on_plane && std::fabs(dist) < 0.01 * kCell;
+      }
+      if (!on_plane) continue;  // a crack face clipped to material (none here: the block is whole)
+      ++cut_faces;
+      double u[3], v[3];
+      for (int d = 0; d < 3; ++d) u[d] = p[3 + d] - p[d], v[d] = p[6 + d] - p[d];
+      const double cx = u[1] * v[2] - u[2] * v[1], cy = u[2] * v[0] - u[0] * v[2],
+                   cz = u[0] * v[1] - u[1] * v[0];
+      cut_area += 0.5 * std::sqrt(cx * cx + cy * cy + cz * cz);
+    }
+    std::printf("  %d cut faces, farthest corner from the plane %.3g m, area %.5f m^2\n", cut_faces,
+                worst, cut_area);
+    assert_true(cut_faces > 0);
+    assert_true(worst < 0.01 * kCell);
+    // Each fragment has a cut face over the whole section: the plane's section through the 10 x
+    // 10 x 5 cm block (|n| tilted, so a little more than 10 x 5 cm), once a fragment.
+    const double section = 0.10 * 0.05 * nl / 1.0;  // the plane meets x = const sections tilted
+    assert_true(cut_area > 2 * 0.9 * 0.10 * 0.05 && cut_area < 2 * 1.1 * section);
+    sb_world_destroy(w);
+  }
+}
+
+// At the instant of a cut, every node and its virtual copies together feel the force the node
+// felt, and every other node what it felt: the copies' shares of k sum to the tet's.
+static void test_cut_keeps_forces(void**) {
+  for (int material = 0; material < 2; ++material) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture = 0;
+    if (material) def.youngs_modulus = 4500;
+    sb_world* w = sbt::paper_world(def);
+    sbt::press_sphere(w, 60);
+    const sb::Topology& t = w->topo;
+    const int32_t n = t.node_count;
+    std::vector<double> before(size_t(3 * n));
+    for (int32_t i = 0; i < n; ++i) sb::node_spring_force(t, w->pos(), i, &before[size_t(3 * i)]);
+    const double e0 = sb::elastic_energy(t, w->pos());
+    const double point[3] = {0.05, 0.0512, 0.03}, normal[3] = {0.2, 1, 0.4};
+    int32_t cut = 0;
+    SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+    assert_true(cut > 50);
+    std::vector<double> after(size_t(3 * n), 0.0);
+    for (int32_t i = 0; i < t.node_count; ++i) {
+      double f[3];
+      sb::node_spring_force(t, w->pos(), i, f);
+      const int32_t owner = i < n ? i : w->cut_work.twin_of[size_t(i - n)];
+      for (int d = 0; d < 3; ++d) after[size_t(3 * owner + d)] += f[d];
+    }
+    double worst = 0, scale = 0;
+    for (size_t k = 0; k < before.size(); ++k) {
+      worst = std::max(worst, std::fabs(after[k] - before[k]));
+      scale = std::max(scale, std::fabs(before[k]));
+    }
+    const double e1 = sb::elastic_energy(t, w->pos());
+    std::printf(
+        "material %d: %d tets cut, largest force change %.3g N of %.3g, energy %.6g -> "
+        "%.6g J\n",
+        material, cut, worst, scale, e0, e1);
+    assert_true(worst <= 1e-9 * scale);
+    assert_true(std::fabs(e1 - e0) <= 1e-9 * e0);
+    sbt::check_topology(w);
+    sb_world_destroy(w);
+  }
+}
+
+// After a cut, the two halves of a free block pulled apart separate cleanly and stably: no
+// spring joins them, the gap opens at the speed given, and nothing goes non-finite.
+static void test_cut_halves_separate(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.damping_alpha = 0;  // (eq. 2 damps absolute velocity: the halves would stop)
+  def.integrator = SB_INTEGRATOR_IMPLICIT_EULER;  // (the explicit ones need damping at this dt,
+                                                  // cut or not)
+  sb_world* w = free_paper_block(def);
+  const double point[3] = {0.0537, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  SB_CHECK(sb_world_cut_plane(w, point, normal, nullptr));
+  const int32_t n = w->topo.node_count;
+  std::vector<int32_t> frag(size_t(w->topo.tet_count));
+  SB_CHECK(sb_world_get_tet_fragments(w, frag.data(), int32_t(frag.size())));
+  std::vector<int32_t> node_frag(size_t(n), -1);
+  for (int32_t t = 0; t < w->topo.tet_count; ++t)
+    for (int c = 0; c < 4; ++c)
+      node_frag[size_t(w->topo.tet_nodes[size_t(4 * t + c)])] = frag[size_t(t)];
+  for (int32_t s = 0; s < w->topo.spring_count; ++s)
+    assert_int_equal(node_frag[size_t(w->topo.spring_nodes[size_t(2 * s)])],
+                     node_frag[size_t(w->topo.spring_nodes[size_t(2 * s + 1)])]);
+  std::vector<double> x(size_t(3 * n)), v(x.size(), 0.0);
+  SB_CHECK(sb_world_get_positions(w, x.data(), n));
+  // fragment of the low-x half
+  const int32_t low = node_frag[0];
+  for (int32_t i = 0; i < n; ++i) v[size_t(3 * i)] = node_frag[size_t(i)] == low ? -0.05 : 0.05;
+  SB_CHECK(sb_world_set_state(w, x.data(), v.data(), n));
+  SB_CHECK(sb_world_step(w, 400));  // 4 s at the paper's dt of 10 ms
+  SB_CHECK(sb_world_get_positions(w, x.data(), n));
+  SB_CHECK(sb_world_get_velocities(w, v.data(), n));
+  double low_max = -1e9, high_min = 1e9;
+  for (int32_t i = 0; i < n; ++i) {
+    assert_true(std::isfinite(x[size_t(3 * i)]) && std::isfinite(v[size_t(3 * i)]));
+    if (node_frag[size_t(i)] == low)
+      low_max = std::max(low_max, x[size_t(3 * i)]);
+    else
+      high_min = std::min(high_min, x[size_t(3 * i)]);
+  }
+  std::printf("gap after 4 s: %.4f m (0.4 m expected less the virtual nodes' cell)\n",
+              high_min - low_max);
+  assert_true(high_min - low_max > 0.3);
+  int64_t unstable = 0;
+  SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSTABLE, &unstable));
+  assert_int_equal(unstable, 0);
+  sb_world_destroy(w);
+}
+
+// A cut plane passing within a hair of nodes makes no copy smaller than kCutMinFraction, and a
+// second cut across the first leaves a valid topology with mass shared exactly.
+static void test_cut_near_nodes_and_twice(void**) {
+  sb_world* w = free_paper_block();
+  const double point[3] = {0.03 + 1e-9, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  int32_t cut = 0;
+  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+  for (int32_t t = 0; t < w->topo.tet_count; ++t)
+    assert_true(w->topo.tet_fraction[size_t(t)] >= sb::kCutMinFraction);
+  std::printf("plane 1e-9 m from a lattice plane: %d tets cut, %d fragments\n", cut, fragments(w));
+  assert_int_equal(fragments(w), 2);
+  const Snapshot before = snapshot(w);
+  const double point2[3] = {0.05, 0.0333, 0.02}, normal2[3] = {0.1, 1, 0};
+  SB_CHECK(sb_world_cut_plane(w, point2, normal2, &cut));
+  std::printf("second cut across the first: %d tets cut, %d fragments\n", cut, fragments(w));
+  check_mass_shared_exactly(w, before);
+  sbt::check_topology(w);
+  assert_true(fragments(w) >= 3);
+  sb_world_destroy(w);
+}
+
+// The paper press on a block cut across its middle beforehand: the explicit integrator at the
+// paper's dt stays stable with copies as small as kCutMinFraction, and the tool's force is
+// finite and pushes up.
+static void test_press_after_cut(void**) {
+  sb_world* w = sbt::paper_world();
+  const double point[3] = {0.0501, 0.05, 0.02}, normal[3] = {1, 0.05, 0};
+  SB_CHECK(sb_world_cut_plane(w, point, normal, nullptr));
+  const int32_t tool = sbt::press_sphere(w, 150);
+  double f[3], torque[3];
+  SB_CHECK(sb_tool_get_wrench(w, tool, f, torque, nullptr));
+  std::printf("force after 150 steps pressing the cut block: %.3f %.3f %.3f N\n", f[0], f[1], f[2]);
+  assert_true(std::isfinite(f[0] + f[1] + f[2]) && f[2] > 0.1);
+  int64_t unstable = 0;
+  SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSTABLE, &unstable));
+  assert_int_equal(unstable, 0);
+  sbt::check_topology(w);
+  sb_world_destroy(w);
+}
+
+// Bad planes and cuts without room are refused with the reason named and the world unchanged.
+static void test_cut_refusals(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.max_tets = 2500;  // no room for a copy
+  sb_world* w = sbt::paper_world(def);
+  const uint64_t h0 = sbt::hash(w);
+  const uint64_t v0 = w->topology_version;
+  const double point[3] = {0.0537, 0.05, 0.02};
+  const double zero[3] = {0, 0, 0}, nan3[3] = {NAN, 1, 0}, inf3[3] = {INFINITY, 0, 0},
+               good[3] = {1, 0, 0};
+  assert_int_equal(sb_world_cut_plane(w, point, zero, nullptr), SB_ERR_INVALID);
+  assert_non_null(std::strstr(sb_last_error(), "plane_normal"));
+  assert_int_equal(sb_world_cut_plane(w, point, nan3, nullptr), SB_ERR_INVALID);
+  assert_int_equal(sb_world_cut_plane(w, point, inf3, nullptr), SB_ERR_INVALID);
+  assert_int_equal(sb_world_cut_plane(w, nan3, good, nullptr), SB_ERR_INVALID);
+  assert_non_null(std::strstr(sb_last_error(), "point"));
+  assert_int_equal(sb_world_cut_plane(w, point, good, nullptr), SB_ERR_CAPACITY);
+  assert_non_null(std::strstr(sb_last_error(), "max_tets"));
+  assert_int_equal(sb_world_cut_plane(nullptr, point, good, nullptr), SB_ERR_NULL);
+  assert_true(sbt::hash(w) == h0);
+  assert_true(w->topology_version == v0);
+  // a plane that misses the body cuts nothing and changes nothing
+  const double far[3] = {5, 0, 0};
+  int32_t cut = -1;
+  SB_CHECK(sb_world_cut_plane(w, far, good, &cut));
+  assert_int_equal(cut, 0);
+  assert_true(sbt::hash(w) == h0);
+  sb_world_destroy(w);
+  // max_tets below the bodies' tets is refused when the body is added, and it must be >= 0
+  def.max_tets = 100;
+  sb_world* w2 = nullptr;
+  SB_CHECK(sb_world_create(&def, &w2));
+  sb_box_def box = sb_default_box_def();
+  assert_int_equal(sb_world_add_box(w2, &box), SB_ERR_CAPACITY);
+  assert_non_null(std::strstr(sb_last_error(), "max_tets"));
+  sb_world_destroy(w2);
+  def.max_tets = -1;
+  assert_int_equal(sb_world_create(&def, &w2), SB_ERR_RANGE);
+  assert_non_null(std::strstr(sb_last_error(), "max_tets"));
+}
+
+int main() {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_positive_fraction),
+      cmocka_unit_test(test_cut_plane_through_block),
+      cmocka_unit_test(test_cut_keeps_forces),
+      cmocka_unit_test(test_cut_halves_separate),
+      cmocka_unit_test(test_cut_near_nodes_and_twice),
+      cmocka_unit_test(test_cut_refusals),
+      cmocka_unit_test(test_press_after_cut),
+  };
+  return cmocka_run_group_tests(tests, nullptr, nullptr);
+}
