@@ -125,6 +125,7 @@ constexpr WorldField kWorldFields[] = {
     SB_WORLD_FIELD(max_splits_per_step, Integer),
     SB_WORLD_FIELD(mass_split, MassSplit),
     SB_WORLD_FIELD(fragment_contact, Flag),
+    SB_WORLD_FIELD(fracture_cuts, Flag),
     SB_WORLD_FIELD(max_nodes, Integer),
     SB_WORLD_FIELD(max_tets, Integer),
     SB_WORLD_FIELD(max_kinetic_energy, Number),

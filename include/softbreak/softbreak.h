@@ -145,6 +145,12 @@ typedef struct sb_world_def {
      is removed. Costs nothing while the body is one piece. Two lips of one crack are one
      fragment and are not kept apart. (0) */
   int32_t fragment_contact;
+  /* 1 = where no node split can separate an over-stretched spring (a strand one tet thick: every
+     tet of both ends holds it), fracture cuts the tets holding it by the plane through its
+     middle, inside them (sb_world_cut_plane's virtual nodes), instead of warning
+     SB_WARN_UNSPLITTABLE; springs that only cut copies hold are then no longer broken. Off by
+     default so that the paper's scenes stay node splitting alone. (0) */
+  int32_t fracture_cuts;
   /* capacity and safety */
   int32_t max_nodes;         /* room reserved for nodes incl. future splits; 0 = 4 x tets, the most
                                 splitting can ever make (0) */

@@ -103,6 +103,8 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
     return fail(SB_ERR_RANGE, "%s: inversion_guard and fracture must be 0 or 1", fn);
   if (d.fragment_contact != 0 && d.fragment_contact != 1)
     return fail(SB_ERR_RANGE, "%s: fragment_contact = %d must be 0 or 1", fn, d.fragment_contact);
+  if (d.fracture_cuts != 0 && d.fracture_cuts != 1)
+    return fail(SB_ERR_RANGE, "%s: fracture_cuts = %d must be 0 or 1", fn, d.fracture_cuts);
   if (d.threads < 0 || d.threads > 256)
     return fail(SB_ERR_RANGE, "%s: threads = %d must be in 0..256 (0: one per core)", fn,
                 d.threads);

@@ -35,6 +35,8 @@ void world_refresh_constants(sb_world* w) {
       double& k = topo.tet_k[size_t(t)];
       k = k == topo.paper_k ? w->def.spring_k : k * scale;
     }
+    if (topo.per_tet_shares())  // (after a cut: each tet's shares)
+      for (int32_t e = 0; e < 6 * topo.tet_count; ++e) topo.tet_edge_k[size_t(e)] *= scale;
     topo.paper_k = w->def.spring_k;
     w->listed_values_stale = true;
   }
@@ -279,6 +281,8 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     return fail(oom ? SB_ERR_NOMEM : SB_ERR_INTERNAL, "%s: %s adding %d nodes and %d tets", what,
                 oom ? "out of memory" : e.what(), mesh.node_count(), mesh.tet_count());
   }
+  // The paper's mode after a cut: the new body's tets carry their shares too (cut.hpp).
+  if (!topo.material_springs && topo.cut_copies > 0) topo.paper_shares_from_springs(t0);
   w->listed_values_stale = true;
   ++w->topology_version;
   world_refresh_constants(w);

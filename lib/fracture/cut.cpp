@@ -62,7 +62,7 @@ void join(StarItem* items, int32_t a, int32_t b) {
 
 struct EdgeBefore {
   int32_t a, b;
-  double rest, rest_made, share;
+  double rest, rest_made;
 };
 
 }  // namespace
@@ -259,9 +259,11 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   for (int32_t i = 0; i < node_count; ++i) node_wake(w, cw.nodes[size_t(i)]);
   w->listed_values_stale = true;
 
-  // 5. Each cut tet: its springs lose its share, its first copy takes its slot and the second
-  // is appended, and each copy's edges gain their share of k scaled by the copy's material.
-  const bool material = topo.material_springs;
+  // 5. Each cut tet: its springs lose it, its first copy takes its slot and the second is
+  // appended, each copy's shares of k scaled by its material; every spring touched is then the
+  // sum of its tets' shares again. (The paper's mode keeps one k a spring until the first cut;
+  // its shares become per tet here: the share a split gives each tet, k over the tets.)
+  if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
     const int32_t* orig = &cw.orig[size_t(4 * slot)];
@@ -278,15 +280,10 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
           d2 += dd * dd;
         }
         eb.rest = eb.rest_made = std::sqrt(d2);
-        eb.share = material ? 0 : topo.paper_k;
         continue;
       }
-      eb.rest = topo.spring_rest[size_t(s)];
+      eb.rest = topo.spring_rest[size_t(s)];  // plastic flow included, and its origin
       eb.rest_made = topo.spring_rest0[size_t(s)];
-      // the paper's mode: the tet's share is the spring's k over the tets holding it (as a split
-      // takes it); with a material each tet knows its own (tet_edge_k, set again below)
-      eb.share = material ? 0 : topo.spring_k[size_t(s)] / double(topo.spring_tets[size_t(s)]);
-      if (!material) topo.spring_k[size_t(s)] -= eb.share;
       if (--topo.spring_tets[size_t(s)] == 0) topo.remove_spring(s);
     }
     const uint8_t copies = cw.copies[size_t(slot)];
@@ -294,10 +291,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     const int first_side = copies & 1 ? 0 : 1;  // 0: positive
     // The corners of the first copy move in place; the second copy is appended.
     int32_t t2 = -1;
-    if (copies == 3) {
-      const int32_t* n2 = &cw.inst[size_t(8 * slot + 4)];
-      t2 = topo.append_tet_like(t, n2);
-    }
+    if (copies == 3) t2 = topo.append_tet_like(t, &cw.inst[size_t(8 * slot + 4)]);
     for (int c = 0; c < 4; ++c) {
       const int32_t node = cw.inst[size_t(8 * slot + 4 * first_side + c)];
       if (node != orig[c]) {
@@ -314,7 +308,6 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
         topo.corner_mass[size_t(4 * t + c)] = m1;
         topo.corner_mass[size_t(4 * t2 + c)] = m2;
       }
-      const double phi_scale[2] = {1, -1};
       for (int copy = 0; copy < 2; ++copy) {
         const int32_t tt = copy == 0 ? t : t2;
         const double f = copy == 0 ? fp : 1 - fp;
@@ -322,50 +315,36 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
         for (int e = 0; e < 6; ++e) topo.tet_edge_k[size_t(6 * tt + e)] *= f;
         topo.tet_k[size_t(tt)] *= f;
         for (int c = 0; c < 4; ++c)
-          topo.tet_phi[size_t(4 * tt + c)] = phi_scale[copy] * phi_of(orig[c]);
+          topo.tet_phi[size_t(4 * tt + c)] = (copy == 0 ? 1 : -1) * phi_of(orig[c]);
       }
       topo.cut_copies += 2;
     }
     // (one copy: the tet keeps all its material and moves its far corners to virtual nodes)
     for (int copy = 0; copy < (copies == 3 ? 2 : 1); ++copy) {
-      const int32_t tt = copy == 0 ? t : t2;
-      const double f = copies == 3 ? (copy == 0 ? fp : 1 - fp) : 1.0;
-      const int32_t* tn = &topo.tet_nodes[size_t(4 * tt)];
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * (copy == 0 ? t : t2))];
       for (int e = 0; e < 6; ++e) {
         const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-        int32_t s = topo.find_spring(a, b);
+        const int32_t s = topo.find_spring(a, b);
         if (s >= 0) {
           ++topo.spring_tets[size_t(s)];
-          if (!material) topo.spring_k[size_t(s)] += f * edge[e].share;
         } else {
-          s = topo.add_spring(a, b, edge[e].rest, 1, material ? 0 : f * edge[e].share);
-          topo.spring_rest0[size_t(s)] = edge[e].rest_made;
+          topo.spring_rest0[size_t(topo.add_spring(a, b, edge[e].rest, 1, 0))] = edge[e].rest_made;
         }
       }
     }
   }
-  if (!material) topo.k_shared = true;
-
-  // 6. With a material, every spring the cut touched is the sum of its tets' shares again.
-  if (material) {
-    for (int32_t slot = 0; slot < cut; ++slot) {
-      const int32_t* orig = &cw.orig[size_t(4 * slot)];
+  topo.k_shared = true;  // (the paper's mode: springs no longer all have the one k)
+  for (int32_t slot = 0; slot < cut; ++slot)
+    for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'
+      if (copy >= 0 && !(cw.copies[size_t(slot)] & (1 << copy))) continue;
+      const int32_t* tn =
+          copy < 0 ? &cw.orig[size_t(4 * slot)] : &cw.inst[size_t(8 * slot + 4 * copy)];
       for (int e = 0; e < 6; ++e) {
-        const int32_t a = orig[kEdgeCorners[e][0]], b = orig[kEdgeCorners[e][1]];
+        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
         const int32_t s = topo.find_spring(a, b);
         if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
       }
-      for (int copy = 0; copy < 2; ++copy) {
-        const int32_t* tn = &cw.inst[size_t(8 * slot + 4 * copy)];
-        if (!(cw.copies[size_t(slot)] & (1 << copy))) continue;
-        for (int e = 0; e < 6; ++e) {
-          const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-          const int32_t s = topo.find_spring(a, b);
-          if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
-        }
-      }
     }
-  }
 
   // 7. Masses: each virtual node takes what its corners carry from its node's mass, shared so
   // that the node and its copies sum to the node's mass exactly (their velocities are equal, so

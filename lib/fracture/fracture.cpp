@@ -4,9 +4,31 @@
 #include <cmath>
 #include <cstdint>
 
+#include "fracture/cut.hpp"
 #include "fracture/split.hpp"
 
 namespace sb {
+
+namespace {
+
+// The tets holding edge a-b (walks a's corners: O(degree)), at most `room`; returns their count,
+// and in *all_cut whether every one of them is a cut copy.
+int32_t edge_tets(const Topology& topo, int32_t a, int32_t b, int32_t* out, int32_t room,
+                  bool* all_cut) {
+  int32_t n = 0;
+  *all_cut = true;
+  for (int32_t c = topo.node_first_corner[size_t(a)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+    const int32_t t = c >> 2;
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
+    if (tn[0] != b && tn[1] != b && tn[2] != b && tn[3] != b) continue;
+    *all_cut = *all_cut && topo.tet_fraction[size_t(t)] < 1;
+    if (n < room) out[n] = t;
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
 
 void fracture_stage(sb_world* w, SplitCandidate* cand, int32_t count) {
   Topology& topo = w->topo;
@@ -36,6 +58,14 @@ void fracture_stage(sb_world* w, SplitCandidate* cand, int32_t count) {
     }
     const double l0 = topo.spring_rest[size_t(s)];
     if (!(len2 > limit * limit * l0 * l0)) continue;
+    // A spring of cut copies alone spans material that a cut already separated (a copy keeps
+    // its tet's whole shape, fracture/cut.hpp): it is no fibre of the material to break.
+    int32_t holding[kCutMaxStar];
+    bool all_cut = false;
+    const int32_t held_by = topo.cut_copies > 0 || w->def.fracture_cuts
+                                ? edge_tets(topo, sc.a, sc.b, holding, kCutMaxStar, &all_cut)
+                                : 0;
+    if (held_by > 0 && all_cut) continue;
     // The end with the larger force splits; the plane's positive side faces the other end.
     const double* f = w->f.data();
     const double fa = f[3 * sc.a] * f[3 * sc.a] + f[3 * sc.a + 1] * f[3 * sc.a + 1] +
@@ -57,6 +87,23 @@ void fracture_stage(sb_world* w, SplitCandidate* cand, int32_t count) {
     // Both stars lie wholly between the ends: tear the tets of the spring off one end instead.
     if (q == kSplitNothing) q = split_node_from(w, p, other);
     if (q == kSplitNothing) q = split_node_from(w, other, p);
+    if (q == kSplitNothing && w->def.fracture_cuts && held_by <= kCutMaxStar) {
+      // No split separates the ends (a strand one tet thick: every tet of each end holds the
+      // spring): cut those tets by the plane through the spring's middle, perpendicular to it,
+      // inside them (the virtual node algorithm), so the strand breaks where it is stretched.
+      const double len = std::sqrt(len2);
+      double mid[3], unit[3];
+      for (int k = 0; k < 3; ++k) {
+        mid[k] = x[3 * sc.a + k] + 0.5 * d[k];
+        unit[k] = d[k] / len;
+      }
+      const int32_t cut = cut_by_plane(w, mid, unit, holding, held_by);
+      if (cut > 0) {
+        ++done;
+        continue;
+      }
+      if (cut == kCutNoRoomTets || cut == kCutNoRoomNodes) q = kSplitNoCapacity;
+    }
     if (q == kSplitNoCapacity) {
       w->warn(SB_WARN_CAPACITY);
       break;

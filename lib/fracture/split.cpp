@@ -81,7 +81,7 @@ int32_t split_by(sb_world* w, int32_t p, Moves moves) {
           l0 = topo.spring_rest[size_t(s_old)];
           l0_made = topo.spring_rest0[size_t(s_old)];
           k_old = topo.spring_k[size_t(s_old)];
-          if (!topo.material_springs) {
+          if (!topo.per_tet_shares()) {
             // The paper's mode: the moving tet takes its share of the spring's k (k over the
             // tets holding it) to the copy, as the material mode's per-tet shares do. Stiffness
             // belongs to the tets, as in element-based fracture (O'Brien & Hodgins, "Graphical
@@ -96,19 +96,19 @@ int32_t split_by(sb_world* w, int32_t p, Moves moves) {
           }
           if (--topo.spring_tets[size_t(s_old)] == 0) {
             topo.remove_spring(s_old);
-          } else if (topo.material_springs) {  // the tets still holding it keep their share
+          } else if (topo.per_tet_shares()) {  // the tets still holding it keep their share
             topo.spring_k[size_t(s_old)] = topo.spring_k_of_tets(p, r);
           }
         }
         int32_t s_new = topo.find_spring(q, r);
         if (s_new >= 0) {
           ++topo.spring_tets[size_t(s_new)];
-          if (!topo.material_springs) topo.spring_k[size_t(s_new)] += k_old;  // its share joins
+          if (!topo.per_tet_shares()) topo.spring_k[size_t(s_new)] += k_old;  // its share joins
         } else {  // the paper's mode: the moved tet's share; the material's is set just below
           s_new = topo.add_spring(q, r, l0, 1, k_old);
           topo.spring_rest0[size_t(s_new)] = l0_made;
         }
-        if (topo.material_springs) {
+        if (topo.per_tet_shares()) {
           topo.spring_k[size_t(s_new)] = topo.spring_k_of_tets(q, r);
           node_refresh_coefficients(w, r);  // r's mean k (its damping) changed with them
         }

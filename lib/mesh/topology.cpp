@@ -353,6 +353,16 @@ int32_t Topology::append_tet_like(int32_t from, const int32_t nodes[4]) {
   return t;
 }
 
+void Topology::paper_shares_from_springs(int32_t first_tet) {
+  for (int32_t t = first_tet; t < tet_count; ++t)
+    for (int e = 0; e < 6; ++e) {
+      const int32_t s = find_spring(tet_nodes[size_t(4 * t + kEdgeCorners[e][0])],
+                                    tet_nodes[size_t(4 * t + kEdgeCorners[e][1])]);
+      tet_edge_k[size_t(6 * t + e)] =
+          s >= 0 ? spring_k[size_t(s)] / double(spring_tets[size_t(s)]) : 0.0;
+    }
+}
+
 void join_tets(const Topology& topo, int32_t* parent) {
   for (int32_t t = 0; t < topo.tet_count; ++t) parent[t] = t;
   auto find = [&](int32_t t) {

@@ -49,6 +49,13 @@ struct Topology {
   // its corner masses, its shares of k and its guard's stiffness; tet_phi is a level set at its
   // 4 corners, linear inside (so it deforms with the tet), the material where it is >= 0 (all 1
   // for a whole tet). cut_copies counts the tets with fraction < 1.
+  // Whether each tet carries its own share of its edges' k (tet_edge_k): with a material, and in
+  // the paper's mode once a cut made copies, each with its fraction of its tet's share (a split
+  // must then move a tet's own share, not a spring's mean).
+  bool per_tet_shares() const { return material_springs || cut_copies > 0; }
+  // The paper's mode: sets the shares of tets first.. to each edge's spring's k over the tets
+  // holding it (the share a split gives each tet), before the first cut makes them per tet.
+  void paper_shares_from_springs(int32_t first_tet);
   std::vector<double> tet_fraction;  // (tets)
   std::vector<double> tet_phi;       // (4 x tets)
   int32_t cut_copies = 0;

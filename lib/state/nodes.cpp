@@ -141,11 +141,31 @@ void grid_reset(sb_world* w, const double lo[3], const double hi[3], double cell
   }
 }
 
+namespace {
+// The share of its tets' material a node's corners hold: 1 unless a cut made copies of its tets
+// (fracture/cut.hpp), whose corner masses and springs hold only their material fraction. The
+// paper's one k is scaled by it, so that c_i / m_i, and with it the explicit integrators' bound
+// on the damping term, stays what it was for a node's virtual copies, however light.
+double node_material_share(const Topology& topo, int32_t i) {
+  if (topo.cut_copies == 0) return 1;
+  double held = 0, whole = 0;
+  bool in_copy = false;
+  for (int32_t c = topo.node_first_corner[size_t(i)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+    const double f = topo.tet_fraction[size_t(c >> 2)], cm = topo.corner_mass[size_t(c)];
+    held += cm;
+    whole += cm / f;
+    in_copy = in_copy || f < 1;
+  }
+  return in_copy && whole > 0 ? held / whole : 1;
+}
+}  // namespace
+
 void node_refresh_coefficients(sb_world* w, int32_t i) {
   const double m = w->mass[size_t(i)];
   // c_i = 2 sqrt(k m_i alpha^2) (eq. 2), with the mean k of the node's springs when they come
-  // from the material (README, "Decisions")
-  const double k = w->topo.material_springs ? node_mean_k(w->topo, i) : w->def.spring_k;
+  // from the material (README, "Decisions"), the one k scaled by the material a cut left it
+  const double k = w->topo.material_springs ? node_mean_k(w->topo, i)
+                                            : w->def.spring_k * node_material_share(w->topo, i);
   const double c = 2.0 * w->def.damping_alpha * std::sqrt(k * m);
   w->damping[size_t(i)] = c;
   node_coefficients(w->def.integrator, m, c, w->def.dt / w->def.substeps,

@@ -267,6 +267,7 @@ class World:
     fracture: springs break past stretch_limit. max_splits_per_step: the budget a step.
     mass_split: "conserve" (a split shares the node's mass) or "duplicate" (the paper).
     fragment_contact: keep the nodes of one fragment out of the tets of every other.
+    fracture_cuts: cut the tets of a spring no node split can separate (strands one tet thick).
     max_nodes: room reserved for nodes incl. future splits; 0 = 4 x tets.
     max_tets: room reserved for tets incl. the copies cuts make; 0 = 2 x tets.
     max_kinetic_energy: a step above it is unstable; 0 = total mass x (1000 body diagonals per
@@ -308,6 +309,7 @@ class World:
         max_splits_per_step: int = 16,
         mass_split: Union[str, int] = "conserve",
         fragment_contact: bool = False,
+        fracture_cuts: bool = False,
         max_nodes: int = 0,
         max_tets: int = 0,
         max_kinetic_energy: float = 0.0,
@@ -843,7 +845,7 @@ def _world_def_dict(d) -> Dict[str, object]:
             v = _name(v, _INTEGRATORS)
         elif f == "mass_split":
             v = _name(v, _MASS_SPLITS)
-        elif f in ("inversion_guard", "fracture", "fragment_contact"):
+        elif f in ("inversion_guard", "fracture", "fragment_contact", "fracture_cuts"):
             v = bool(v)
         out[f] = v
     return out
@@ -870,7 +872,7 @@ def _fill_world_def(d, fields: Dict[str, object]) -> None:
             if not -(2**31) <= n < 2**31:
                 raise ValueError(f"{f} = {n} does not fit the C field (a 32-bit integer)")
             d.__setattr__(f, n)
-        elif f in ("inversion_guard", "fracture", "fragment_contact"):
+        elif f in ("inversion_guard", "fracture", "fragment_contact", "fracture_cuts"):
             d.__setattr__(f, int(bool(v)))
         else:
             d.__setattr__(f, float(v))

@@ -40,6 +40,7 @@ class WorldDef(Structure):
         ("max_splits_per_step", c_int32),
         ("mass_split", c_int),
         ("fragment_contact", c_int32),
+        ("fracture_cuts", c_int32),
         ("max_nodes", c_int32),
         ("max_tets", c_int32),
         ("max_kinetic_energy", c_double),

@@ -366,7 +366,7 @@ def test_struct_layouts_round_trip_through_c():
         dt=0.005, substeps=2, integrator="implicit_euler", gravity=(0.1, 0.2, -9.8),
         cg_max_iterations=50, cg_tolerance=1e-6, inversion_guard=False, guard_distance=0.2,
         guard_force=2.0, fracture=False, max_splits_per_step=8, mass_split="duplicate",
-        fragment_contact=True,
+        fragment_contact=True, fracture_cuts=True,
         max_nodes=5000, max_tets=9000, max_kinetic_energy=100.0, sleep_speed=0.01, sleep_time=0.2,
         sleep_margin=0.003, threads=2, guard_ramp=0.5,
     )  # fmt: skip

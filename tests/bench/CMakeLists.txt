@@ -62,3 +62,9 @@ endif()
 add_executable(bench_continuity bench_continuity.cpp)
 target_link_libraries(bench_continuity PRIVATE softbreak_static softbreak_warnings)
 target_include_directories(bench_continuity PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+
+# What a cut costs against mesh size (one local cut, a plane through the body):
+#   bench_cut tests/bench/bench_cut.csv
+add_executable(bench_cut bench_cut.cpp)
+target_link_libraries(bench_cut PRIVATE softbreak_static softbreak_warnings)
+target_include_directories(bench_cut PRIVATE ${PROJECT_SOURCE_DIR}/lib)

@@ -3,6 +3,7 @@
 // plane, stepping after a cut, refusals that leave the world as it was.
 #include "counting_alloc.hpp"  // so that a test can assert a cut made no allocation
 #include "fracture/cut.hpp"
+#include "fracture/split.hpp"
 #include "physics/springs.hpp"
 #include "support.hpp"
 
@@ -201,6 +202,33 @@ static void test_cut_keeps_forces(void**) {
     assert_true(worst <= 1e-9 * scale);
     assert_true(std::fabs(e1 - e0) <= 1e-9 * e0);
     sbt::check_topology(w);
+    // Splits after the cut move each tet's own share of k (a copy's is its fraction of its
+    // tet's, not the spring's mean), so they too change no force.
+    int32_t checked = 0;
+    double split_worst = 0;
+    for (int32_t p = 3; p < t.node_count; p += 37) {
+      const int32_t m = t.node_count;
+      std::vector<double> f0(size_t(3 * m));
+      for (int32_t i = 0; i < m; ++i) sb::node_spring_force(t, w->pos(), i, &f0[size_t(3 * i)]);
+      const double nrm[3] = {0.3, 1, 0.2};
+      const int32_t q = sb::split_node(w, p, nrm);
+      if (q < 0) continue;
+      ++checked;
+      for (int32_t i = 0; i < m; ++i) {
+        double f[3], fq[3];
+        sb::node_spring_force(t, w->pos(), i, f);
+        if (i == p) {
+          sb::node_spring_force(t, w->pos(), q, fq);
+          for (int d = 0; d < 3; ++d) f[d] += fq[d];
+        }
+        for (int d = 0; d < 3; ++d)
+          split_worst = std::max(split_worst, std::fabs(f[d] - f0[size_t(3 * i + d)]));
+      }
+    }
+    std::printf("  then %d splits: largest force change %.3g N\n", checked, split_worst);
+    assert_true(checked > 10);
+    assert_true(split_worst <= 1e-9 * scale);
+    sbt::check_topology(w);
     sb_world_destroy(w);
   }
 }
@@ -291,6 +319,52 @@ static void test_press_after_cut(void**) {
   sb_world_destroy(w);
 }
 
+// Fracture with fracture_cuts: a spring no node split can separate (a strand one tet thick) is
+// cut inside its tets instead of warned about; the paper press then raises no unsplittable
+// warning, keeps mass and a valid topology, and stays stable. Without it the warnings come.
+static void test_fracture_cuts_strands(void**) {
+  for (int cuts = 0; cuts < 2; ++cuts) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture_cuts = cuts;
+    sb_world* w = sbt::paper_world(def);
+    const double m0 = sbt::total_mass(w);
+    int64_t tets_cut = 0;
+    sb_tool_def t = sb_default_tool_def();
+    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
+    int32_t id = -1;
+    SB_CHECK(sb_tool_create(w, &t, &id));
+    for (int k = 0; k < 300; ++k) {
+      sb_pose p = t.pose;
+      p.position[2] = 0.07 - 0.0002 * k;
+      p.position[0] = 0.05 + 0.00005 * k;
+      SB_CHECK(sb_tool_set_pose(w, id, &p));
+      SB_CHECK(sb_world_step(w, 1));
+      sb_step_events e;
+      SB_CHECK(sb_world_get_events(w, &e));
+      tets_cut += e.tets_cut;
+    }
+    int64_t unsplittable = 0, unstable = 0;
+    SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSPLITTABLE, &unsplittable));
+    SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSTABLE, &unstable));
+    std::printf(
+        "fracture_cuts %d: %lld unsplittable warnings, %lld tets cut, %lld splits, %d "
+        "fragments\n",
+        cuts, (long long)unsplittable, (long long)tets_cut, (long long)w->splits_total,
+        fragments(w));
+    if (cuts) {
+      assert_int_equal(unsplittable, 0);
+      assert_true(tets_cut > 0);
+    } else {
+      assert_true(unsplittable > 100);
+      assert_int_equal(tets_cut, 0);
+    }
+    assert_int_equal(unstable, 0);
+    assert_true(std::fabs(sbt::total_mass(w) - m0) <= 4e-16 * m0);
+    sbt::check_topology(w);
+    sb_world_destroy(w);
+  }
+}
+
 // Bad planes and cuts without room are refused with the reason named and the world unchanged.
 static void test_cut_refusals(void**) {
   sb_world_def def = sb_default_world_def();
@@ -341,6 +415,7 @@ int main() {
       cmocka_unit_test(test_cut_near_nodes_and_twice),
       cmocka_unit_test(test_cut_refusals),
       cmocka_unit_test(test_press_after_cut),
+      cmocka_unit_test(test_fracture_cuts_strands),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

@@ -145,6 +145,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(max_splits_per_step, "4", d.max_splits_per_step == 4),
     FIELD_CASE(mass_split, "\"duplicate\"", d.mass_split == SB_MASS_SPLIT_DUPLICATE),
     FIELD_CASE(fragment_contact, "true", d.fragment_contact == 1),
+    FIELD_CASE(fracture_cuts, "true", d.fracture_cuts == 1),
     FIELD_CASE(max_nodes, "1000", d.max_nodes == 1000),
     FIELD_CASE(max_tets, "6000", d.max_tets == 6000),
     FIELD_CASE(max_kinetic_energy, "2", d.max_kinetic_energy == 2),
