@@ -237,6 +237,40 @@ void build_body(const Snapshot& s, const sb_render_style& style, BodyScratch& b,
       out.add(&s.positions[size_t(3 * v)], nn, c);
     }
   }
+  // Cut copies: the triangles of their material's surface, one normal a triangle (their cut
+  // faces are planar, their clipped boundary faces lie in their tet's faces).
+  const int32_t cut_tris = s.cut_triangle_count();
+  const int32_t tets = int32_t(s.tet_fragments.size());
+  for (int32_t i = 0; i < cut_tris; ++i) {
+    const double* p = &s.cut_positions[size_t(9 * i)];
+    const double e1[3] = {p[3] - p[0], p[4] - p[1], p[5] - p[2]};
+    const double e2[3] = {p[6] - p[0], p[7] - p[1], p[8] - p[2]};
+    double fn[3];
+    cross(e1, e2, fn);
+    const double fl = std::sqrt(dot(fn, fn));
+    if (!(fl > 0) || !std::isfinite(fl)) continue;  // as above: degenerate, nothing to see
+    const double nn[3] = {fn[0] / fl, fn[1] / fl, fn[2] / fl};
+    const int32_t t = s.cut_tets[size_t(i)];
+    const bool known = t >= 0 && t < tets;
+    const bool crack = style.show_cracks && s.cut_crack[size_t(i)];
+    float c[4] = {float(style.body_colour[0]), float(style.body_colour[1]),
+                  float(style.body_colour[2]), 1.0f};
+    if (style.colour == SB_RENDER_COLOUR_FRAGMENT)
+      fragment_colour(known ? s.tet_fragments[size_t(t)] : 0, style.body_colour, c);
+    if (crack) {
+      for (int k = 0; k < 3; ++k) c[k] = float(style.crack_colour[k]);
+    } else if (style.colour == SB_RENDER_COLOUR_STRAIN) {
+      // The copy's mean corner strain: its triangles' corners are not nodes.
+      float sum = 0;
+      if (known && s.tet_nodes.size() >= size_t(4) * size_t(t + 1))
+        for (int k = 0; k < 4; ++k) {
+          const int32_t v = s.tet_nodes[size_t(4 * t + k)];
+          if (v >= 0 && v < n) sum += 0.25f * b.strain[size_t(v)];
+        }
+      viridis(sum / style.strain_max, c);
+    }
+    for (int k = 0; k < 3; ++k) out.add(p + 3 * k, nn, c);
+  }
   if (!style.show_edges) return;
   // A closed surface has each edge twice, once each way: keep the a < b one. Edges of a surface
   // with holes (never from the core) would still be drawn from their only side.
@@ -247,6 +281,20 @@ void build_body(const Snapshot& s, const sb_render_style& style, BodyScratch& b,
       if (a > c) continue;
       for (const int32_t v : {a, c})
         for (int d = 0; d < 3; ++d) out.lines.push_back(float(s.positions[size_t(3 * v + d)]));
+    }
+  }
+  // The cut triangles' corners are positions, not nodes: the same rule, with the corners
+  // compared lexicographically (the corners two triangles share are the same numbers).
+  auto before = [](const double* a, const double* c) {
+    return std::lexicographical_compare(a, a + 3, c, c + 3);
+  };
+  for (int32_t i = 0; i < cut_tris; ++i) {
+    const double* p = &s.cut_positions[size_t(9 * i)];
+    for (int k = 0; k < 3; ++k) {
+      const double *a = p + 3 * k, *c = p + 3 * ((k + 1) % 3);
+      if (!before(a, c)) continue;
+      for (const double* v : {a, c})
+        for (int d = 0; d < 3; ++d) out.lines.push_back(float(v[d]));
     }
   }
 }

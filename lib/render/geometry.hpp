@@ -32,7 +32,8 @@ struct BodyScratch {
   std::vector<float> strain;         // per node
 };
 
-// The body's surface as coloured triangles, and (when style.show_edges) each surface edge once.
+// The body's surface as coloured triangles (the faces of cut copies replaced by their material's
+// cut surface), and (when style.show_edges) each surface edge once.
 void build_body(const Snapshot& s, const sb_render_style& style, BodyScratch& scratch, Mesh& out);
 
 // A tool's closed surface (outward normals) and, for wireframes, its edges, in world coordinates.

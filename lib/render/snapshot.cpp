@@ -13,6 +13,11 @@ void Snapshot::clear() {
   triangles.clear();
   crack.clear();
   fragment.clear();
+  tet_fragments.clear();
+  tet_nodes.clear();
+  cut_positions.clear();
+  cut_crack.clear();
+  cut_tets.clear();
   spring_ends.clear();
   spring_rest.clear();
   tools.clear();
@@ -21,6 +26,28 @@ void Snapshot::clear() {
 }
 
 namespace {
+
+// The cut copies' material surface at the current positions. A copy has at most 10 triangles: its
+// cut face (3 or 4 corners) and up to 4 boundary faces, each clipped to at most 4 corners.
+sb_status read_cut_surface(const sb_world* w, const sb_counts& c, Snapshot& s) {
+  const size_t room = size_t(10) * size_t(c.cut_tets);
+  s.cut_positions.resize(9 * room);
+  s.cut_crack.resize(room);
+  s.cut_tets.resize(room);
+  int32_t tris = 0;
+  sb_status st = sb_world_get_cut_surface(w, s.cut_positions.data(), s.cut_crack.data(),
+                                          s.cut_tets.data(), int32_t(room), &tris);
+  if (st) return st;
+  if (size_t(tris) > room)
+    return sb::fail(SB_ERR_INTERNAL,
+                    "sb_render_snapshot_capture: %d cut triangles for %d cut tets, more than the "
+                    "%zu a copy's faces can give",
+                    tris, c.cut_tets, room);
+  s.cut_positions.resize(size_t(9) * size_t(tris));
+  s.cut_crack.resize(size_t(tris));
+  s.cut_tets.resize(size_t(tris));
+  return SB_OK;
+}
 
 sb_status read_topology(const sb_world* w, const sb_counts& c, Snapshot& s) {
   // One call with room for every face of every tet (the most a surface can have), not a
@@ -42,6 +69,32 @@ sb_status read_topology(const sb_world* w, const sb_counts& c, Snapshot& s) {
   for (int32_t i = 0; i < tris; ++i) {
     const int32_t t = s.tri_tets[size_t(i)];
     s.fragment[size_t(i)] = t >= 0 && t < c.tets ? s.tet_fragments[size_t(t)] : 0;
+  }
+  s.tet_nodes.clear();
+  if (c.cut_tets > 0) {
+    // A cut copy's faces reach to its virtual nodes, where it has no material: they are left
+    // out, and the cut surface (already read, and listing every copy: each has a cut face)
+    // drawn instead. Its tets' nodes give the copies' strain colour.
+    s.tet_is_copy.assign(size_t(c.tets), 0);
+    for (const int32_t t : s.cut_tets)
+      if (t >= 0 && t < c.tets) s.tet_is_copy[size_t(t)] = 1;
+    int32_t kept = 0;
+    for (int32_t i = 0; i < tris; ++i) {
+      const int32_t t = s.tri_tets[size_t(i)];
+      if (t >= 0 && t < c.tets && s.tet_is_copy[size_t(t)]) continue;
+      for (int k = 0; k < 3; ++k)
+        s.triangles[size_t(3 * kept + k)] = s.triangles[size_t(3 * i + k)];
+      s.crack[size_t(kept)] = s.crack[size_t(i)];
+      s.fragment[size_t(kept)] = s.fragment[size_t(i)];
+      s.tri_tets[size_t(kept)] = t;
+      ++kept;
+    }
+    s.triangles.resize(size_t(3) * size_t(kept));
+    s.crack.resize(size_t(kept));
+    s.fragment.resize(size_t(kept));
+    s.tri_tets.resize(size_t(kept));
+    s.tet_nodes.resize(size_t(4) * size_t(c.tets));
+    if ((st = sb_world_get_tets(w, s.tet_nodes.data(), c.tets))) return st;
   }
   s.spring_ends.resize(size_t(2) * size_t(c.springs));
   s.spring_rest.resize(size_t(c.springs));
@@ -96,6 +149,14 @@ sb_status capture(const sb_world* w, Snapshot& s, bool keep_surface) {
   // crack faces are missing.
   const bool keep =
       keep_surface && s.topology != 0 && version >> 32 == s.topology >> 32 && c.tets == s.tets;
+  // The cut surface first: it moves with the nodes, and a topology refresh needs its copies.
+  if (st == SB_OK) {
+    if (c.cut_tets > 0) {
+      st = read_cut_surface(w, c, s);
+    } else {
+      s.cut_positions.clear(), s.cut_crack.clear(), s.cut_tets.clear();
+    }
+  }
   if (st == SB_OK && !same && !keep) {
     s.topology = 0;  // until the refresh is complete
     st = read_topology(w, c, s);
