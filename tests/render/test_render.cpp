@@ -95,6 +95,35 @@ void cut_block(sb_world* w) {
   SB_CHECK(sb_world_set_state(w, p.data(), nullptr, c.nodes));
 }
 
+// Cuts the free paper block by the plane x = 0.0437 (off the lattice: the copies of the tets in
+// the cells at 0.04 < x < 0.05 hold the material on their side, their whole shape reaching to
+// their virtual nodes), then moves each half `apart` away from the plane along x.
+void cut_block_off_lattice(sb_world* w, double apart) {
+  const double point[3] = {0.0437, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  int32_t cut = 0;
+  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+  assert_true(cut > 0);
+  int32_t fragments = 0;
+  SB_CHECK(sb_world_fragment_count(w, &fragments));
+  assert_int_equal(fragments, 2);
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  assert_true(c.cut_tets > 0);
+  std::vector<int32_t> tets(size_t(4 * c.tets)), frag(size_t(c.tets));
+  SB_CHECK(sb_world_get_tets(w, tets.data(), c.tets));
+  SB_CHECK(sb_world_get_tet_fragments(w, frag.data(), c.tets));
+  std::vector<double> p(size_t(3 * c.nodes));
+  SB_CHECK(sb_world_get_positions(w, p.data(), c.nodes));
+  // A node's fragment is its tets' (virtual nodes belong to one copy); fragment 0 holds tet 0,
+  // at the origin: the low-x half.
+  std::vector<int32_t> node_frag(size_t(c.nodes), -1);
+  for (int32_t t = 0; t < c.tets; ++t)
+    for (int k = 0; k < 4; ++k) node_frag[size_t(tets[size_t(4 * t + k)])] = frag[size_t(t)];
+  for (int32_t i = 0; i < c.nodes; ++i)
+    p[size_t(3 * i)] += node_frag[size_t(i)] == 0 ? -apart : apart;
+  SB_CHECK(sb_world_set_state(w, p.data(), nullptr, c.nodes));
+}
+
 bool read_png(const char* path, Image& out) {
   png_image img;
   std::memset(&img, 0, sizeof img);
@@ -594,6 +623,92 @@ static void test_bad_arguments(void**) {
   sb_world_destroy(w);
 }
 
+// A cut finer than the mesh shows as the material's surface: seen from above the gap between
+// the halves pulled 1 cm apart from the plane x = 0.0437, the cut faces show in crack colour and
+// the gap is empty. Drawn whole, the copies' faces would reach to their virtual nodes, 0.63 cm
+// into the gap from the low half and 0.37 cm from the high one.
+static void test_cut_plane_shows_material_only(void**) {
+  sb_world* w = sbt::paper_world(sb_default_world_def(), false);
+  const double apart = 0.01, mid = 0.0437;
+  cut_block_off_lattice(w, apart);
+  sb_render_def d = bare_def();
+  const double height = 0.5, fov = 20;
+  const double eye[3] = {mid, 0.05, height}, target[3] = {mid, 0.05, 0}, up[3] = {0, 1, 0};
+  for (int k = 0; k < 3; ++k)
+    d.camera.position[k] = eye[k], d.camera.target[k] = target[k], d.camera.up[k] = up[k];
+  d.camera.fov_degrees = fov;
+  sb_renderer* r = make_renderer(d);
+  const Image im = render(r, w);
+  // Image x of a point at world x and height z: (x - mid) / (height - z) / tan(fov / 2) * h / 2.
+  const double px = im.h / 2.0 / std::tan(fov * M_PI / 360);
+  auto column = [&](double x, double z) { return im.w / 2.0 + (x - mid) / (height - z) * px; };
+  // The gap seen through to the floor: from the low half's cut face (x = mid - apart) at the
+  // bottom to the high one's at the bottom, less a pixel of antialiasing each side; rows well
+  // inside the block's y extent.
+  const double gap_lo = column(mid - apart, 0) + 1.5, gap_hi = column(mid + apart, 0) - 1.5;
+  const double ghost_lo = column(0.05 - apart, 0.05), ghost_hi = column(0.04 + apart, 0.05);
+  std::printf("gap columns %.1f..%.1f; whole copies would fill up to %.1f and from %.1f\n", gap_lo,
+              gap_hi, ghost_lo, ghost_hi);
+  assert_true(ghost_lo > gap_lo + 5 && ghost_hi < gap_hi - 5);
+  const int rows = int(0.04 / height * px);
+  int gap = 0, gap_body = 0, crack = 0;
+  for (int y = im.h / 2 - rows; y < im.h / 2 + rows; ++y)
+    for (int x = 0; x < im.w; ++x) {
+      if (x + 0.5 > gap_lo && x + 0.5 < gap_hi) ++gap, gap_body += !is_background(im.at(x, y));
+      crack += is_crack(im.at(x, y));
+    }
+  std::printf("%d of %d gap pixels show the body; %d crack-coloured pixels\n", gap_body, gap,
+              crack);
+  assert_true(gap > 3000);
+  assert_int_equal(gap_body, 0);
+  // Each cut face, seen at a slant, is some 3 pixels wide over the rows counted.
+  assert_true(crack > 2 * 2 * 2 * rows);
+  // The oblique default view sees the high half's cut face across the gap, and fragment colours
+  // give the halves' clipped faces their own colours, crack faces staying in crack colour.
+  sb_render_def o = bare_def();
+  sb_renderer* ro = make_renderer(o);
+  const Image oblique = render(ro, w);
+  o.style.colour = SB_RENDER_COLOUR_FRAGMENT;
+  SB_CHECK(sb_render_set_style(ro, &o.style));
+  const Image frag = render(ro, w);
+  std::printf("oblique view: %d crack-coloured pixels, %d with fragment colours\n",
+              count_crack(oblique), count_crack(frag));
+  assert_true(count_crack(oblique) > 500);
+  assert_true(count_crack(frag) > 500);
+  assert_int_not_equal(std::memcmp(frag.rgba.data(), oblique.rgba.data(), frag.rgba.size()), 0);
+  sb_render_destroy(ro);
+  sb_render_destroy(r);
+  sb_world_destroy(w);
+}
+
+// The cut surface moves with the nodes: a snapshot re-reads it at every capture (no topology
+// change, so no allocation) and draws what the world draws.
+static void test_cut_surface_follows_motion(void**) {
+  sb_world* w = sbt::paper_world(sb_default_world_def(), false);
+  cut_block_off_lattice(w, 0.002);
+  sb_renderer* r = make_renderer(bare_def());
+  sb_render_snapshot* s = nullptr;
+  SB_CHECK(sb_render_snapshot_create(&s));
+  SB_CHECK(sb_render_snapshot_capture(s, w));
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  std::vector<double> p(size_t(3 * c.nodes));
+  SB_CHECK(sb_world_get_positions(w, p.data(), c.nodes));
+  for (int32_t i = 0; i < c.nodes; ++i) p[size_t(3 * i + 2)] += 0.003;  // all up 3 mm
+  SB_CHECK(sb_world_set_state(w, p.data(), nullptr, c.nodes));
+  const long before = sbt::allocations();
+  SB_CHECK(sb_render_snapshot_capture(s, w));
+  SB_CHECK(sb_render_snapshot_capture_motion(s, w));
+  assert_int_equal(sbt::allocations() - before, 0);
+  const Image direct = render(r, w);
+  std::vector<uint8_t> img(direct.rgba.size());
+  SB_CHECK(sb_render_draw_snapshot(r, s, img.data(), int32_t(img.size())));
+  assert_int_equal(std::memcmp(direct.rgba.data(), img.data(), img.size()), 0);
+  sb_render_snapshot_destroy(s);
+  sb_render_destroy(r);
+  sb_world_destroy(w);
+}
+
 // Capturing between steps, as a haptic loop does, never allocates while the topology stays as
 // it was: after a capture that read the surface, steps that move nodes (and tools, one of them
 // destroyed) and the following captures, full or motion-only, allocate nothing. The message a
@@ -647,6 +762,8 @@ int main(void) {
       cmocka_unit_test(test_png_roundtrip),
       cmocka_unit_test(test_bad_arguments),
       cmocka_unit_test(test_capture_does_not_allocate),
+      cmocka_unit_test(test_cut_plane_shows_material_only),
+      cmocka_unit_test(test_cut_surface_follows_motion),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
