@@ -5,7 +5,9 @@
 # by side into tests/bench/results/paper-sphere-sheet.png and paper-cylinder-sheet.png. Then the
 # same sphere press in material mode (youngs_modulus 4.5 kPa, the paper block's mass as a
 # density, 1 ms steps) on the uniform 10x10x5 box and on the two graded Gmsh blocks of
-# tests/data/graded, one row each, into tests/bench/results/graded-sphere-sheet.png.
+# tests/data/graded, one row each, into tests/bench/results/graded-sphere-sheet.png. Last, the
+# paper block cut in two by sb_world_cut_plane off the lattice and its halves pulled apart
+# (tests/bench/cut_frames.cpp, t = 0 to 0.4 s), into tests/bench/results/paper-cut-sheet.png.
 #
 #   bash tests/bench/make_contact_sheets.sh [build-dir]
 #
@@ -14,7 +16,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 build=${1:-build-release}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" -j "$(nproc)" --target softbreak-server contact_sheet
+cmake --build "$build" -j "$(nproc)" --target softbreak-server contact_sheet cut_frames
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mkdir -p tests/bench/results
@@ -53,3 +55,8 @@ for scene in material-sphere graded-sphere graded-fine-sphere; do
 done
 "$build/tests/bench/contact_sheet" --gap 8 --columns 5 --half \
   tests/bench/results/graded-sphere-sheet.png "${frames[@]}"
+
+# The block cut by a plane finer than the mesh: its copies drawn as their material only.
+mkdir -p "$work/cut"
+"$build/tests/bench/cut_frames" "$work/cut" 0 0.1 0.2 0.3 0.4
+"$build/tests/bench/contact_sheet" --gap 8 tests/bench/results/paper-cut-sheet.png "$work"/cut/cut_*.png
