@@ -144,9 +144,11 @@ SB_API sb_status sb_render_snapshot_create(sb_render_snapshot** out_snapshot);
 /* Destroys a snapshot; NULL is allowed and does nothing. (frees; never allocates) */
 SB_API void sb_render_snapshot_destroy(sb_render_snapshot* snapshot);
 
-/* Copies the world's node positions, anchors and tools into the snapshot; the surface, crack
- * flags, fragments and springs are re-read only when the world or its node, tet or spring count
- * changed since the last capture into this snapshot (fracture always adds a node). The world is
+/* Copies the world's node positions, anchors and tools into the snapshot, and the surface of cut
+ * copies' material (sb_world_get_cut_surface, drawn instead of their faces), which moves with the
+ * nodes; the surface, crack flags, fragments and springs are re-read only when the world or its
+ * node, tet or spring count changed since the last capture into this snapshot (fracture always
+ * adds a node). The world is
  * only read. On failure the snapshot is left empty. Never allocates while the topology and the
  * number of tools stay as they were at the last capture; a capture that re-reads the surface
  * may allocate (the buffers grow to the world's size). */
