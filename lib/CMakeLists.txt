@@ -6,6 +6,7 @@ set(SOFTBREAK_SOURCES
   core/step.cpp
   core/contact_stage.cpp
   core/fragment_stage.cpp
+  core/blade_stage.cpp
   state/nodes.cpp
   mesh/box.cpp
   mesh/mesh_data.cpp

@@ -355,6 +355,7 @@ void parse(const json& root, const std::string& dir, Scene& s) {
                                              {{"sphere", SB_TOOL_SPHERE},
                                               {"cylinder", SB_TOOL_CYLINDER},
                                               {"capsule", SB_TOOL_CAPSULE},
+                                              {"blade", SB_TOOL_BLADE},
                                               {"box", SB_TOOL_BOX}});
       tool.def.radius = number_in(t, "radius", at, tool.def.radius);
       tool.def.half_length = number_in(t, "half_length", at, tool.def.half_length);

@@ -287,7 +287,17 @@ typedef enum sb_tool_shape {
   SB_TOOL_CYLINDER = 1, /* radius, half_length along the tool's local z */
   SB_TOOL_CAPSULE = 2,  /* radius, half_length of the core segment along local z */
   SB_TOOL_BOX = 3,      /* half_extents */
-  SB_TOOL_SHAPE_COUNT = 4
+  SB_TOOL_BLADE = 4,    /* half_extents: a thin box that cuts (a scalpel): its edge along local x
+                           (half length half_extents[0]), its thickness along local y
+                           (half_extents[1]), its depth along local z (half_extents[2]). It
+                           pushes as a box, and each step cuts, inside them (sb_world_cut_plane's
+                           virtual nodes), the tets its mid-plane (local y = 0) reached that step:
+                           a point where the plane crosses one of the tet's edges lies in the
+                           rectangle swept from the last pose to the new (a translation; a turn
+                           within a step is taken at the new pose). The cut runs at most a tet
+                           ahead of the edge. Its contact SB_CONTACT_AUTO is node contact (tet
+                           contact would push cut copies' empty parts). */
+  SB_TOOL_SHAPE_COUNT = 5
 } sb_tool_shape;
 
 typedef enum sb_contact_mode {

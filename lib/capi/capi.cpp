@@ -515,6 +515,10 @@ sb_status sb_tool_create(sb_world* world, const sb_tool_def* def, int32_t* out_t
     t.shape.kind = def->shape;
     auto positive = [](double v) { return std::isfinite(v) && v > 0; };
     switch (def->shape) {
+      case SB_TOOL_BLADE:
+        t.shape.kind = SB_TOOL_BOX;  // contact as a box; the step's blade stage cuts
+        t.blade = true;
+        [[fallthrough]];
       case SB_TOOL_BOX:
         for (int d = 0; d < 3; ++d)
           if (!positive(def->half_extents[d]))
@@ -547,6 +551,9 @@ sb_status sb_tool_create(sb_world* world, const sb_tool_def* def, int32_t* out_t
     if (sb_status s = check_pose(def->pose, "sb_tool_create", &pose)) return s;
     t.alive = true;
     t.contact = def->contact;
+    // A blade's own cut separates the material it enters; pushing whole tets out of it (the
+    // thin-tool default) would push a cut copy's empty part, and the material ahead, apart.
+    if (t.blade && t.contact == SB_CONTACT_AUTO) t.contact = SB_CONTACT_NODES;
     t.pose = t.pose_prev = pose;
     world->tools.push_back(t);
     *out_tool = int32_t(world->tools.size() - 1);
@@ -588,7 +595,7 @@ sb_status sb_tool_get_def(const sb_world* world, int32_t tool, sb_tool_def* out_
   if (sb_status s = check_tool(world, tool, "sb_tool_get_def")) return s;
   const Tool& t = world->tools[size_t(tool)];
   *out_def = sb_default_tool_def();
-  out_def->shape = t.shape.kind;
+  out_def->shape = t.blade ? SB_TOOL_BLADE : t.shape.kind;
   out_def->radius = t.shape.radius;
   out_def->half_length = t.shape.half_length;
   for (int d = 0; d < 3; ++d) out_def->half_extents[d] = t.shape.half[d];

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/blade_stage.hpp"
 #include "core/contact_stage.hpp"
 #include "core/fragment_stage.hpp"
 #include "base/error.hpp"
@@ -441,6 +442,14 @@ sb_status world_step(sb_world* w) {
     w->cur = nxt;
   }
   w->force_pass_springs = pass_springs;
+  // Stage 4b: blades cut what they swept through this step (core/blade_stage.hpp).
+  for (const Tool& t : w->tools)
+    if (t.alive && t.blade) {
+      int32_t* list = w->scratch.take<int32_t>(size_t(w->topo.tet_capacity));
+      if (!list) return scratch_too_small(w, "blade");
+      blade_cut_stage(w, list);
+      break;
+    }
   for (Tool& t : w->tools) {
     for (int k = 0; k < 3; ++k) t.last_motion[k] = t.pose.position[k] - t.pose_prev.position[k];
     t.pose_prev = t.pose;

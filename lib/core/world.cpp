@@ -86,7 +86,9 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
   const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3) +
                          A::need<int32_t>(size_t(nodes) / kNodeChunk + 1);
-  return whole_step + std::max(std::max(forces, integrate), std::max(implicit, contact));
+  const size_t blade = A::need<int32_t>(t);  // the tets a blade cuts (core/blade_stage.hpp)
+  return whole_step +
+         std::max(std::max(std::max(forces, integrate), std::max(implicit, contact)), blade);
 }
 
 // Bytes of the per-node, per-spring and per-tet buffers world_add_mesh sizes (a lower bound).

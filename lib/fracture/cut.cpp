@@ -34,17 +34,24 @@ void crossing(const double phi[4], int i, int j, double out[4]) {
   out[j] = t;
 }
 
-// One copy of a tet around a node during the search for which copies share the node.
+// One tet (or one of the new copies of a cut tet) around a material point during the search
+// for which of them share a node there.
+enum ItemKind : int8_t { kWhole, kEarlierCopy, kNewCopy };
 struct StarItem {
   int32_t tet;
-  int8_t side;  // 0: a whole tet (uncut here), 1: the positive side's copy, 2: the negative's
+  int32_t ref;  // the node its corner at the point uses now (a new copy: its tet's)
+  int8_t kind;
+  int8_t side;  // new copy: 1 the positive side's, 2 the negative's; earlier copy: the side of
+                // the plane its material lies on; whole: 0
   int8_t corner;
-  bool material_at_node;
+  bool material_at_point;
+  bool crossing;   // whole: the plane crosses it (a tet the cut does not take, ahead of its front)
   int32_t parent;  // union-find
 };
 struct StarFace {
-  uint64_t key;  // the face's two other nodes
+  uint64_t key;  // the face's two other corners' points
   int32_t item;
+  int32_t u, v;  // its two other corners' nodes
   bool material;
 };
 
@@ -151,46 +158,79 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     cw.node_side[size_t(n)] = phi_of(n) >= 0 ? 1 : 0;
   }
 
-  // 3. Around each node, which copies share it: copies of tets that meet in a face with
-  // material on it (both sides of the face) are one piece there; every copy with material at
-  // the node itself keeps the node, each other piece gets a virtual node of its own. Nothing
-  // changes yet, so a refusal leaves the world as it was.
+  // 3. Around each material point, which copies share a node there: the virtual node
+  // algorithm's rule, that copies of tets meeting in a face whose materials meet on it are one
+  // piece there. Tets already joined keep their nodes; a new copy joins whole tets through
+  // faces with its material on them (but not a whole tet the plane crosses: what lies ahead of
+  // a cut's front stays joined only to what it was), new copies on its side of the plane, and
+  // earlier copies whose material is on its side. Each piece keeps the node of a tet in it with
+  // material at the point, else of any tet in it that had one; a piece of new copies alone gets
+  // a new (virtual) node. The point's earlier virtual nodes are in the search (a blade cuts a
+  // tet a step), so that copies cut in turn share them. Nothing changes yet, so a refusal
+  // leaves the world as it was.
   StarItem items[kCutMaxStar];
   StarFace faces[3 * kCutMaxStar];
   int32_t added = 0;
   for (int32_t i = 0; i < node_count; ++i) {
-    const int32_t n = cw.nodes[size_t(i)];
-    const bool n_pos = cw.node_side[size_t(n)] != 0;
+    const int32_t point = cw.origin[size_t(cw.nodes[size_t(i)])];
+    if (cw.point_mark[size_t(point)] == mark) continue;
+    cw.point_mark[size_t(point)] = mark;
     int32_t m = 0;
-    for (int32_t c = topo.node_first_corner[size_t(n)]; c >= 0; c = topo.corner_next[size_t(c)]) {
-      const int32_t t = c >> 2, slot = cw.tet_slot[size_t(t)];
-      const int8_t k = int8_t(c & 3);
-      const uint8_t copies = slot >= 0 ? cw.copies[size_t(slot)] : 0;
-      for (int8_t side = 0; side <= 2; ++side) {
-        if (slot < 0 ? side != 0 : side == 0 || !(copies & (1 << (side - 1)))) continue;
+    for (int32_t g = point; g >= 0; g = cw.twin_next[size_t(g)])
+      for (int32_t c = topo.node_first_corner[size_t(g)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+        const int32_t t = c >> 2, slot = cw.tet_slot[size_t(t)];
+        const int8_t k = int8_t(c & 3);
+        const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
+        if (slot >= 0) {
+          for (int8_t side = 1; side <= 2; ++side) {
+            if (!(cw.copies[size_t(slot)] & (1 << (side - 1)))) continue;
+            if (m == kCutMaxStar) return abandon(kCutStarTooLarge);
+            const bool material = (side == 1) == (cw.node_side[size_t(g)] != 0);
+            items[m] = StarItem{t, g, kNewCopy, side, k, material, false, m};
+            ++m;
+          }
+          continue;
+        }
         if (m == kCutMaxStar) return abandon(kCutStarTooLarge);
-        const bool material = side == 0 || (side == 1) == n_pos;
-        items[m] = StarItem{t, side, k, material, m};
+        if (topo.tet_fraction[size_t(t)] < 1) {
+          // Which side of this plane its material is on: that of its material corners' mean.
+          const double* phi = &topo.tet_phi[size_t(4 * t)];
+          double mean = 0;
+          int nm = 0;
+          for (int q = 0; q < 4; ++q)
+            if (phi[q] >= 0) mean += phi_of(tn[q]), ++nm;
+          const int8_t side = nm > 0 && mean / nm >= 0 ? 1 : 2;
+          items[m] = StarItem{t, g, kEarlierCopy, side, k, phi[k] >= 0, false, m};
+        } else {
+          bool pos = false, neg = false;
+          for (int q = 0; q < 4; ++q) (phi_of(tn[q]) >= 0 ? pos : neg) = true;
+          items[m] = StarItem{t, g, kWhole, 0, k, true, pos && neg, m};
+        }
         ++m;
       }
-    }
-    // The three faces of each copy that hold the node, keyed by their two other nodes.
+    // The three faces of each that hold the point, keyed by their two other corners' points.
     int32_t nf = 0;
     for (int32_t j = 0; j < m; ++j) {
-      const int32_t* tn = &topo.tet_nodes[size_t(4 * items[j].tet)];
-      int32_t other[3], no = 0;
+      const StarItem& it = items[j];
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * it.tet)];
+      const double* phi = &topo.tet_phi[size_t(4 * it.tet)];
+      int other[3], no = 0;
       for (int c = 0; c < 4; ++c)
-        if (c != items[j].corner) other[no++] = tn[c];
+        if (c != it.corner) other[no++] = c;
       for (int f = 0; f < 3; ++f) {
-        const int32_t u = other[f], v = other[(f + 1) % 3];
-        bool material = items[j].side == 0;
-        if (!material) {
-          const uint8_t want = items[j].side == 1 ? 1 : 0;
-          material = uint8_t(n_pos) == want || cw.node_side[size_t(u)] == want ||
+        const int cu = other[f], cv = other[(f + 1) % 3];
+        const int32_t u = tn[cu], v = tn[cv];
+        bool material = true;
+        if (it.kind == kNewCopy) {
+          const uint8_t want = it.side == 1 ? 1 : 0;
+          material = cw.node_side[size_t(it.ref)] == want || cw.node_side[size_t(u)] == want ||
                      cw.node_side[size_t(v)] == want;
+        } else if (it.kind == kEarlierCopy) {
+          material = phi[it.corner] > 0 || phi[cu] > 0 || phi[cv] > 0;
         }
-        faces[nf++] = StarFace{
-            (uint64_t(uint32_t(std::min(u, v))) << 32) | uint32_t(std::max(u, v)), j, material};
+        const uint32_t pu = uint32_t(cw.origin[size_t(u)]), pv = uint32_t(cw.origin[size_t(v)]);
+        faces[nf++] = StarFace{(uint64_t(std::min(pu, pv)) << 32) | std::max(pu, pv), j,
+                               std::min(u, v), std::max(u, v), material};
       }
     }
     std::sort(faces, faces + nf, [](const StarFace& l, const StarFace& r) {
@@ -199,41 +239,55 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     for (int32_t a = 0; a < nf;) {
       int32_t b = a;
       while (b < nf && faces[b].key == faces[a].key) ++b;
-      // Two copies' materials meet on the face when both have some there and, if both are
-      // copies of cut tets, on the same side of the plane (its two sides' parts of the face are
-      // apart); a whole tet has the whole face.
       for (int32_t p = a; p < b; ++p)
         for (int32_t q = p + 1; q < b; ++q) {
-          const StarItem &ip = items[faces[p].item], &iq = items[faces[q].item];
-          if (faces[p].material && faces[q].material && ip.tet != iq.tet &&
-              (ip.side == 0 || iq.side == 0 || ip.side == iq.side))
-            join(items, faces[p].item, faces[q].item);
+          const StarFace &fp = faces[p], &fq = faces[q];
+          const StarItem &ip = items[fp.item], &iq = items[fq.item];
+          if (ip.tet == iq.tet) continue;
+          // (the same face as the tets have it now, not only the same points: an earlier
+          // cut may have parted them there)
+          const bool same_face = ip.ref == iq.ref && fp.u == fq.u && fp.v == fq.v;
+          const bool both = fp.material && fq.material;
+          bool joined;
+          if (ip.kind != kNewCopy && iq.kind != kNewCopy) {  // as they are joined now
+            joined = same_face;
+          } else if (ip.kind == kNewCopy && iq.kind == kNewCopy) {
+            joined = same_face && both && ip.side == iq.side;
+          } else {
+            const StarItem& fresh = ip.kind == kNewCopy ? ip : iq;
+            const StarItem& old = ip.kind == kNewCopy ? iq : ip;
+            // an earlier copy by the points alone: its face has the virtual nodes the new
+            // copy's tet does not have yet (a blade's cut a step earlier, beside it)
+            joined =
+                both && (old.kind == kWhole ? same_face && !old.crossing : old.side == fresh.side);
+          }
+          if (joined) join(items, fp.item, fq.item);
         }
       a = b;
     }
-    int32_t keep = -1;
-    for (int32_t j = 0; j < m; ++j)
-      if (items[j].material_at_node) {
-        if (keep < 0) keep = j;
-        join(items, keep, j);
-      }
-    const int32_t keep_root = find_root(items, keep < 0 ? 0 : keep);
-    // A virtual node for each other piece, numbered in the order of the pieces' first copies
-    // (a root is its piece's lowest item, so the first of the piece met in order).
-    int32_t piece_node[kCutMaxStar];
+    // Each piece's node: of a tet with material at the point, else of a tet that was there,
+    // else a new one (numbered in the order of the pieces' first items: a root is its piece's
+    // lowest item).
+    int32_t piece_node[kCutMaxStar], piece_had[kCutMaxStar];
+    for (int32_t j = 0; j < m; ++j) piece_node[j] = piece_had[j] = -1;
     for (int32_t j = 0; j < m; ++j) {
       const int32_t root = find_root(items, j);
-      if (root == j) {
-        if (root == keep_root) {
-          piece_node[j] = n;
+      if (items[j].material_at_point && piece_node[root] < 0) piece_node[root] = items[j].ref;
+      if (items[j].kind != kNewCopy && piece_had[root] < 0) piece_had[root] = items[j].ref;
+    }
+    for (int32_t j = 0; j < m; ++j) {
+      const int32_t root = find_root(items, j);
+      if (root == j && piece_node[j] < 0) {
+        if (piece_had[j] >= 0) {
+          piece_node[j] = piece_had[j];
         } else {
           if (int64_t(topo.node_count) + added >= topo.node_capacity)
             return abandon(kCutNoRoomNodes);
-          cw.twin_of[size_t(added)] = n;
+          cw.twin_of[size_t(added)] = items[j].ref;
           piece_node[j] = topo.node_count + added++;
         }
       }
-      if (items[j].side != 0) {
+      if (items[j].kind == kNewCopy) {
         const int32_t slot = cw.tet_slot[size_t(items[j].tet)];
         cw.inst[size_t(8 * slot + 4 * (items[j].side - 1) + items[j].corner)] = piece_node[root];
       }
@@ -254,6 +308,10 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     topo.node_first_end[size_t(q)] = -1;
     w->mass[size_t(q)] = 0;
     node_init(w, q, w->anchored[size_t(p)]);
+    const int32_t point = cw.origin[size_t(p)];  // q is a copy of p's material point
+    cw.origin[size_t(q)] = point;
+    cw.twin_next[size_t(q)] = cw.twin_next[size_t(point)];
+    cw.twin_next[size_t(point)] = q;
   }
   topo.node_count += added;
   for (int32_t i = 0; i < node_count; ++i) node_wake(w, cw.nodes[size_t(i)]);
@@ -264,6 +322,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // sum of its tets' shares again. (The paper's mode keeps one k a spring until the first cut;
   // its shares become per tet here: the share a split gives each tet, k over the tets.)
   if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
+  const int32_t first_appended = topo.tet_count;  // the second copies follow in slot order
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
     const int32_t* orig = &cw.orig[size_t(4 * slot)];
@@ -346,18 +405,48 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
       }
     }
 
-  // 7. Masses: each virtual node takes what its corners carry from its node's mass, shared so
-  // that the node and its copies sum to the node's mass exactly (their velocities are equal, so
-  // momentum is kept too).
-  for (int32_t j = 0; j < added; ++j) {
-    const int32_t q = first_new + j, p = cw.twin_of[size_t(j)];
-    double carried = 0;
-    for (int32_t c = topo.node_first_corner[size_t(q)]; c >= 0; c = topo.corner_next[size_t(c)])
-      carried += topo.corner_mass[size_t(c)];
-    double mp, mq;
-    share_exactly(w->mass[size_t(p)], std::min(carried, w->mass[size_t(p)]), &mp, &mq);
-    w->mass[size_t(p)] = mp;
-    w->mass[size_t(q)] = mq;
+  // 7. Masses: what each new copy's corners carry moves from the node its tet's corner had to
+  // the node the copy's corner has now, summed per pair and shared so that the pair's masses
+  // sum to what the first had exactly (for a new virtual node, which starts at 0, every node
+  // and its copies then sum to its old mass to the last bit; velocities are equal, so momentum
+  // is kept too).
+  int32_t nt = 0;
+  for (int32_t slot = 0, appended = 0; slot < cut; ++slot) {
+    const uint8_t copies = cw.copies[size_t(slot)];
+    const int first_side = copies & 1 ? 0 : 1;
+    const int32_t t = cw.tets[size_t(slot)];
+    const int32_t t2 = copies == 3 ? first_appended + appended++ : -1;
+    for (int copy = 0; copy < 2; ++copy) {
+      if (!(copies & (1 << copy))) continue;
+      const int32_t tt = copy == first_side ? t : t2;
+      for (int c = 0; c < 4; ++c) {
+        const int32_t from = cw.orig[size_t(4 * slot + c)];
+        const int32_t to = cw.inst[size_t(8 * slot + 4 * copy + c)];
+        if (to != from) {
+          cw.transfers[size_t(nt)] = {to, from, nt, topo.corner_mass[size_t(4 * tt + c)]};
+          ++nt;
+        }
+      }
+    }
+  }
+  std::sort(cw.transfers.begin(), cw.transfers.begin() + nt,  // (a total order: no buffer)
+            [](const CutWork::Transfer& l, const CutWork::Transfer& r) {
+              if (l.to != r.to) return l.to < r.to;
+              return l.from != r.from ? l.from < r.from : l.order < r.order;
+            });
+  for (int32_t a = 0; a < nt;) {
+    int32_t b = a;
+    double moved = 0;
+    for (; b < nt && cw.transfers[size_t(b)].to == cw.transfers[size_t(a)].to &&
+           cw.transfers[size_t(b)].from == cw.transfers[size_t(a)].from;
+         ++b)
+      moved += cw.transfers[size_t(b)].mass;
+    const int32_t from = cw.transfers[size_t(a)].from, to = cw.transfers[size_t(a)].to;
+    double kept, given;
+    share_exactly(w->mass[size_t(from)], std::min(moved, w->mass[size_t(from)]), &kept, &given);
+    w->mass[size_t(from)] = kept;
+    w->mass[size_t(to)] += given;
+    a = b;
   }
   for (int32_t i = 0; i < node_count; ++i) node_refresh_coefficients(w, cw.nodes[size_t(i)]);
   for (int32_t j = 0; j < added; ++j) node_refresh_coefficients(w, first_new + j);

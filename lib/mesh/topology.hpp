@@ -149,6 +149,18 @@ struct CutWork {
   std::vector<int32_t> nodes;      // (node capacity) the cut tets' nodes, each once
   std::vector<uint8_t> node_side;  // (node capacity) 1: on the positive side (phi >= 0)
   std::vector<int32_t> twin_of;    // (node capacity) the node each new node copies
+  // The material points of the mesh: a node a cut made is a virtual copy of the point its
+  // source stands for (origin, its first node), and each point's nodes are listed from it
+  // (twin_next, -1 at the end), so a later cut sees the copies an earlier one made there.
+  std::vector<int32_t> origin;      // (node capacity) i for nodes no cut made
+  std::vector<int32_t> twin_next;   // (node capacity)
+  std::vector<int32_t> point_mark;  // (node capacity) the cut that handled a point
+  // Mass a cut moves from a node to a copy of it (summed per pair before it moves).
+  struct Transfer {
+    int32_t to, from, order;
+    double mass;
+  };
+  std::vector<Transfer> transfers;  // (8 x tet capacity)
   int32_t mark = 0;
   void reserve(int32_t node_capacity, int32_t tet_capacity) {
     const size_t t = size_t(tet_capacity);
@@ -158,8 +170,13 @@ struct CutWork {
     inst.resize(8 * t);
     fraction.resize(t);
     copies.resize(size_t(tet_capacity));
-    for (auto* a : {&node_mark, &nodes, &twin_of}) a->resize(size_t(node_capacity), 0);
+    for (auto* a : {&node_mark, &nodes, &twin_of, &point_mark}) a->resize(size_t(node_capacity), 0);
     node_side.resize(size_t(node_capacity));
+    const size_t had = origin.size();
+    origin.resize(size_t(node_capacity));
+    for (size_t i = had; i < origin.size(); ++i) origin[i] = int32_t(i);
+    twin_next.resize(size_t(node_capacity), -1);
+    transfers.resize(8 * t);
   }
 };
 

@@ -302,7 +302,7 @@ void build_body(const Snapshot& s, const sb_render_style& style, BodyScratch& b,
 double tool_bounding_radius(const ToolShape& t) {
   // The contact module's bound, so the camera frames what contact tests.
   sb::Shape shape;
-  shape.kind = t.shape;
+  shape.kind = t.shape == SB_TOOL_BLADE ? SB_TOOL_BOX : t.shape;  // (a blade is a thin box)
   shape.radius = t.radius;
   shape.half_length = t.half_length;
   for (int k = 0; k < 3; ++k) shape.half[k] = t.half[k];
@@ -338,7 +338,8 @@ void build_tool(const ToolShape& t, const float rgba[4], Mesh& out) {
       hemisphere_rows(prof, r, h, true, 12);
       revolve(p, prof, 64);
       break;
-    case SB_TOOL_BOX: {
+    case SB_TOOL_BOX:
+    case SB_TOOL_BLADE: {
       const double* e = t.half;
       for (int axis = 0; axis < 3; ++axis)
         for (int sign = -1; sign <= 1; sign += 2) {

@@ -20,8 +20,9 @@ struct Tool {
   bool alive = false;
   Shape shape;
   sb_contact_mode contact = SB_CONTACT_AUTO;
-  sb_pose pose_prev;  // pose at the start of the next step
-  sb_pose pose;       // pose the next step moves to
+  bool blade = false;  // SB_TOOL_BLADE: a box (shape) that also cuts (core/blade_stage.hpp)
+  sb_pose pose_prev;   // pose at the start of the next step
+  sb_pose pose;        // pose the next step moves to
   // Reaction of the last step (force, torque about the centre), read by haptic devices.
   double force[3] = {0, 0, 0};
   double torque[3] = {0, 0, 0};

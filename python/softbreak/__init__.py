@@ -62,7 +62,7 @@ SB_ERR_UNSTABLE = 7
 
 _INTEGRATORS = {"exponential": 0, "symplectic_euler": 1, "implicit_euler": 2}
 _MASS_SPLITS = {"conserve": 0, "duplicate": 1}
-_SHAPES = {"sphere": 0, "cylinder": 1, "capsule": 2, "box": 3}
+_SHAPES = {"sphere": 0, "cylinder": 1, "capsule": 2, "box": 3, "blade": 4}
 _CONTACTS = {"auto": 0, "nodes": 1, "tets": 2}
 _COLOURS = {"plain": 0, "fragment": 1, "strain": 2}
 _TOOL_STYLES = {"translucent": 0, "wireframe": 1, "hidden": 2}
@@ -464,7 +464,9 @@ class World:
         sphere of radius 2 cm at the origin with identity orientation.
 
         shape: "sphere" (radius), "cylinder" (radius, half_length along local z), "capsule"
-        (radius, half_length of the core segment) or "box" (half_extents). position and
+        (radius, half_length of the core segment), "box" (half_extents) or "blade" (a thin box
+        that cuts what its mid-plane passes through: edge along local x, thickness along local
+        y, depth along local z, as half_extents). position and
         orientation (unit quaternion w, x, y, z) are the initial pose. contact: "auto" (tets too
         when the tool is thinner than the body's cells), "nodes" (the paper's method) or "tets".
         """

@@ -226,6 +226,25 @@ def test_cut_plane_and_cut_surface():
     assert small.counts.tets == 2500
 
 
+def test_blade_cuts_the_block_in_two():
+    w = box_world()
+    w.anchor_region((-1, -1, -1e-3), (1, 1, 1e-3))
+    s = math.sqrt(0.5)  # the edge (local x) along world y
+    t = w.add_tool(
+        "blade", half_extents=(0.07, 0.00025, 0.03), position=(0.0437, 0.05, 0.09),
+        orientation=(s, 0, 0, s),
+    )  # fmt: skip
+    assert t.definition["shape"] == "blade"
+    cut = 0
+    for k in range(1, 125):
+        t.set_pose((0.0437, 0.05, 0.09 - 0.0005 * k), (s, 0, 0, s))
+        w.step(1)
+        cut += w.events.tets_cut
+    assert cut == 250 and w.fragment_count == 2 and w.counts.cut_tets == 500
+    with pytest.raises(softbreak.Error, match="half_extents"):
+        w.add_tool("blade", half_extents=(0.07, 0.0, 0.03))
+
+
 def test_split_node_events_warnings_and_stats():
     w = box_world()
     v0 = w.topology_version

@@ -1110,7 +1110,7 @@ bool Server::init(const Scene& scene, const Config& cfg, const std::string& url,
     const sb_tool_def& d = m.core.tool_def(i);
     m.tool_shapes[size_t(i)] = int8_t(d.shape);
     double* s = &m.tool_sizes[size_t(3 * i)];
-    if (d.shape == SB_TOOL_BOX)
+    if (d.shape == SB_TOOL_BOX || d.shape == SB_TOOL_BLADE)
       std::copy(d.half_extents, d.half_extents + 3, s);
     else
       s[0] = d.radius, s[1] = d.shape == SB_TOOL_SPHERE ? 0 : d.half_length;

@@ -21,6 +21,8 @@ if(SOFTBREAK_BUILD_RENDER)
   # Frames of the paper block cut by sb_world_cut_plane, for make_contact_sheets.sh.
   add_executable(cut_frames cut_frames.cpp)
   target_link_libraries(cut_frames PRIVATE softbreak_static softbreak_warnings m)
+  add_executable(blade_frames blade_frames.cpp)
+  target_link_libraries(blade_frames PRIVATE softbreak_static softbreak_warnings m)
   if(SOFTBREAK_BUILD_SERVER)  # it times the dumper's capture
     add_executable(bench_render bench_render.cpp)
     target_link_libraries(bench_render PRIVATE softbreak_scene softbreak_warnings)

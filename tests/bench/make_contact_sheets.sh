@@ -16,7 +16,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 build=${1:-build-release}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" -j "$(nproc)" --target softbreak-server contact_sheet cut_frames
+cmake --build "$build" -j "$(nproc)" --target softbreak-server contact_sheet cut_frames blade_frames
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 mkdir -p tests/bench/results
@@ -60,3 +60,10 @@ done
 mkdir -p "$work/cut"
 "$build/tests/bench/cut_frames" "$work/cut" 0 0.1 0.2 0.3 0.4
 "$build/tests/bench/contact_sheet" --gap 8 tests/bench/results/paper-cut-sheet.png "$work"/cut/cut_*.png
+
+# A blade lowered through the anchored block cuts it in two (the last frame: lifted out, the
+# halves drawn 5 mm apart).
+mkdir -p "$work/blade"
+"$build/tests/bench/blade_frames" "$work/blade"
+"$build/tests/bench/contact_sheet" --gap 8 tests/bench/results/paper-blade-sheet.png \
+  "$work"/blade/blade_*.png

@@ -294,7 +294,20 @@ static void test_cut_near_nodes_and_twice(void**) {
   const double point2[3] = {0.05, 0.0333, 0.02}, normal2[3] = {0.1, 1, 0};
   SB_CHECK(sb_world_cut_plane(w, point2, normal2, &cut));
   std::printf("second cut across the first: %d tets cut, %d fragments\n", cut, fragments(w));
-  check_mass_shared_exactly(w, before);
+  // The second cut moves mass among a point's nodes, the first cut's virtual ones included:
+  // each point (a node and all its copies) keeps its mass (to rounding where a copy that had
+  // mass receives more).
+  std::vector<double> point_before(size_t(before.nodes), 0.0),
+      point_after(size_t(before.nodes), 0.0);
+  for (int32_t i = 0; i < before.nodes; ++i)
+    point_before[size_t(w->cut_work.origin[size_t(i)])] += before.mass[size_t(i)];
+  for (int32_t i = 0; i < w->topo.node_count; ++i)
+    point_after[size_t(w->cut_work.origin[size_t(i)])] += w->mass[size_t(i)];
+  for (int32_t i = 0; i < before.nodes; ++i)
+    if (std::fabs(point_after[size_t(i)] - point_before[size_t(i)]) >
+        1e-15 * point_before[size_t(i)])
+      fail_msg("point %d: mass %.17g became %.17g", i, point_before[size_t(i)],
+               point_after[size_t(i)]);
   sbt::check_topology(w);
   assert_true(fragments(w) >= 3);
   sb_world_destroy(w);
@@ -365,6 +378,100 @@ static void test_fracture_cuts_strands(void**) {
   }
 }
 
+namespace {
+// A blade (edge along y, plane normal along x) lowered through the anchored paper block at
+// x = 0.0437, down to depth `bottom` for its edge, 0.5 mm a step; returns the world.
+sb_world* blade_through_block(double bottom, int32_t* out_nodes_made) {
+  sb_world* w = sbt::paper_world();
+  const int32_t n0 = w->topo.node_count;
+  sb_tool_def t = sb_default_tool_def();
+  t.shape = SB_TOOL_BLADE;
+  t.half_extents[0] = 0.07, t.half_extents[1] = 0.00025, t.half_extents[2] = 0.03;
+  const double s = std::sqrt(0.5);  // local x -> world y: a quarter turn about z
+  t.pose.orientation[0] = s, t.pose.orientation[1] = 0, t.pose.orientation[2] = 0,
+  t.pose.orientation[3] = s;
+  t.pose.position[0] = 0.0437, t.pose.position[1] = 0.05, t.pose.position[2] = 0.09;
+  int32_t id = -1;
+  SB_CHECK(sb_tool_create(w, &t, &id));
+  sb_tool_def back;
+  SB_CHECK(sb_tool_get_def(w, id, &back));
+  assert_int_equal(back.shape, SB_TOOL_BLADE);
+  for (double z = 0.09; z - 0.03 > bottom;) {
+    z -= 0.0005;
+    sb_pose p = t.pose;
+    p.position[2] = z;
+    SB_CHECK(sb_tool_set_pose(w, id, &p));
+    SB_CHECK(sb_world_step(w, 1));
+  }
+  SB_CHECK(sb_world_step(w, 20));  // let it settle with the blade in the cut
+  *out_nodes_made = w->topo.node_count - n0;
+  return w;
+}
+}  // namespace
+
+// A blade lowered through the block cuts it in two, finer than the mesh: the cut faces lie on
+// the blade's plane, mass is kept, and the tets it cut in turn share their virtual nodes (about
+// as many as one scripted cut by the same plane makes). Lowered half way, it leaves the block
+// one piece: the material below its edge is whole.
+static void test_blade_cuts_block(void**) {
+  int32_t made = 0;
+  sb_world* w = blade_through_block(-0.002, &made);
+  const double m0 = 0.01 * 726;
+  sb_stats st;
+  SB_CHECK(sb_world_get_stats(w, &st));
+  sb_counts c;
+  SB_CHECK(sb_world_get_counts(w, &c));
+  int32_t tris = 0;
+  SB_CHECK(sb_world_get_cut_surface(w, nullptr, nullptr, nullptr, 0, &tris));
+  std::vector<double> pos(size_t(9 * tris));
+  std::vector<uint8_t> crack(static_cast<size_t>(tris));
+  SB_CHECK(sb_world_get_cut_surface(w, pos.data(), crack.data(), nullptr, tris, &tris));
+  double worst = 0;
+  int32_t cut_faces = 0;
+  for (int32_t i = 0; i < tris; ++i) {
+    if (!crack[size_t(i)]) continue;
+    ++cut_faces;
+    for (int k = 0; k < 3; ++k)
+      worst = std::max(worst, std::fabs(pos[size_t(9 * i + 3 * k)] - 0.0437));
+  }
+  // The same plane cut by script, for the count of virtual nodes.
+  sb_world* ref = sbt::paper_world();
+  const int32_t r0 = ref->topo.node_count;
+  const double point[3] = {0.0437, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  int32_t scripted = 0;
+  SB_CHECK(sb_world_cut_plane(ref, point, normal, &scripted));
+  const int32_t ref_made = ref->topo.node_count - r0;
+  std::printf(
+      "blade through: %d fragments, %d tets cut (scripted %d), %d new nodes (scripted "
+      "%d), %d cut faces, farthest %.2g m from the plane, mass %.17g\n",
+      fragments(w), c.cut_tets / 2, scripted, made, ref_made, cut_faces, worst, st.total_mass);
+  assert_int_equal(fragments(w), 2);
+  assert_true(c.cut_tets > 0);
+  assert_true(cut_faces > 0 && worst < 0.1 * kCell);
+  assert_true(std::fabs(st.total_mass - m0) <= 4e-16 * m0);
+  assert_true(made <= ref_made + ref_made / 4);
+  sbt::check_topology(w);
+  sb_world_destroy(ref);
+  sb_world_destroy(w);
+
+  w = blade_through_block(0.025, &made);
+  std::printf("blade half way: %d fragments, %d new nodes\n", fragments(w), made);
+  assert_int_equal(fragments(w), 1);
+  assert_true(made > 0);
+  sbt::check_topology(w);
+  sb_world_destroy(w);
+
+  // A blade of no size is refused with the field named.
+  w = sbt::paper_world();
+  sb_tool_def t = sb_default_tool_def();
+  t.shape = SB_TOOL_BLADE;
+  t.half_extents[0] = 0.05, t.half_extents[1] = 0, t.half_extents[2] = 0.03;
+  int32_t id = -1;
+  assert_int_equal(sb_tool_create(w, &t, &id), SB_ERR_INVALID);
+  assert_non_null(std::strstr(sb_last_error(), "half_extents[1]"));
+  sb_world_destroy(w);
+}
+
 // Bad planes and cuts without room are refused with the reason named and the world unchanged.
 static void test_cut_refusals(void**) {
   sb_world_def def = sb_default_world_def();
@@ -416,6 +523,7 @@ int main() {
       cmocka_unit_test(test_cut_refusals),
       cmocka_unit_test(test_press_after_cut),
       cmocka_unit_test(test_fracture_cuts_strands),
+      cmocka_unit_test(test_blade_cuts_block),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
