@@ -7,7 +7,10 @@
 # density, 1 ms steps) on the uniform 10x10x5 box and on the two graded Gmsh blocks of
 # tests/data/graded, one row each, into tests/bench/results/graded-sphere-sheet.png. Last, the
 # paper block cut in two by sb_world_cut_plane off the lattice and its halves pulled apart
-# (tests/bench/cut_frames.cpp, t = 0 to 0.4 s), into tests/bench/results/paper-cut-sheet.png.
+# (tests/bench/cut_frames.cpp, t = 0 to 0.4 s), into tests/bench/results/paper-cut-sheet.png,
+# and a blade lowered through it (tests/bench/blade_frames.cpp) into paper-blade-sheet.png.
+# The two paper scenes again with fracture_cuts, a row beside each scene's node splitting
+# alone, go into paper-fracture-cuts-sheet.png.
 #
 #   bash tests/bench/make_contact_sheets.sh [build-dir]
 #
@@ -37,6 +40,30 @@ for scene in paper-sphere paper-cylinder; do
   done
   "$build/tests/bench/contact_sheet" --gap 8 "tests/bench/results/$scene-sheet.png" "${frames[@]}"
 done
+
+# The paper scenes with fracture_cuts (strands no split can separate are cut inside their tets)
+# beside node splitting alone: for each scene a row of each, frames a-e.
+frames=()
+for scene in paper-sphere paper-cylinder; do
+  python3 -c 'import json, sys; s = json.load(open(sys.argv[1])); s["world"]["fracture_cuts"] = True
+json.dump(s, open(sys.argv[2], "w"))' "server/scenes/$scene.json" "$work/$scene-cuts.json"
+  for variant in "server/scenes/$scene.json" "$work/$scene-cuts.json"; do
+    name=$(basename "$variant" .json)
+    "$build/server/softbreak-server" --offline --scene "$variant" --dump "$work/rows-$name" \
+      --dump-every 5 | tail -n 1 > "$work/rows-$name.json"
+    echo "$name:"
+    for t in $times; do
+      f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
+            if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' \
+            "$work/rows-$name/frames.csv")
+      frames+=("$work/rows-$name/$f")
+      awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
+        "$work/rows-$name/frames.csv"
+    done
+  done
+done
+"$build/tests/bench/contact_sheet" --gap 8 --columns 5 --half \
+  tests/bench/results/paper-fracture-cuts-sheet.png "${frames[@]}"
 
 # The uniform block and the graded ones in the same material, frames a-e in rows.
 frames=()
