@@ -41,8 +41,9 @@ struct Case {
   sb_integrator integrator;
   double sleep_speed;  // 0: no sleeping
   bool fragment_contact = false;
-  int warmup = 120;  // steps before measuring (the press reaches its depth at 100)
-  int threads = 1;   // sb_world_def.threads
+  int warmup = 120;            // steps before measuring (the press reaches its depth at 100)
+  int threads = 1;             // sb_world_def.threads
+  bool fracture_cuts = false;  // sb_world_def.fracture_cuts
 };
 
 // A world with the box anchored at its bottom; the sphere (if any) pressed to a fixed depth,
@@ -54,6 +55,7 @@ sb_world* make_world(const Case& c, int32_t* tool) {
   def.dt = c.integrator == SB_INTEGRATOR_EXPONENTIAL ? 0.01 : 0.001;
   def.sleep_speed = c.sleep_speed;
   def.fragment_contact = c.fragment_contact;
+  def.fracture_cuts = c.fracture_cuts;
   def.threads = c.threads;
   sb_world* w;
   check(sb_world_create(&def, &w));
@@ -306,6 +308,11 @@ int main(int argc, char** argv) {
        SB_INTEGRATOR_EXPONENTIAL, 0, true},
       {"paper 10x10x5, sphere, fracture, implicit", 10, 10, 5, true, true,
        SB_INTEGRATOR_IMPLICIT_EULER, 0},
+      // Cuts where no split separates a spring (fracture_cuts), and with fragment contact too.
+      {"paper 10x10x5, sphere, fracture, cuts", 10, 10, 5, true, true, SB_INTEGRATOR_EXPONENTIAL, 0,
+       false, 120, 1, true},
+      {"paper 10x10x5, sphere, fracture, cuts, fragment contact", 10, 10, 5, true, true,
+       SB_INTEGRATOR_EXPONENTIAL, 0, true, 120, 1, true},
       {"20x20x10, sphere, fracture", 20, 20, 10, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
       {"40x40x20, sphere, fracture", 40, 40, 20, true, true, SB_INTEGRATOR_EXPONENTIAL, 0},
       // The pass over every node split among the world's threads (sb_world_def.threads).
