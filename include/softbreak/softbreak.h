@@ -479,6 +479,13 @@ SB_API sb_status sb_world_get_surface(const sb_world* world, int32_t* out_triang
                                       uint8_t* out_crack, int32_t* out_tets, int32_t capacity,
                                       int32_t* out_count);
 
+/* Per tet, bit f set when its face f (the one opposite corner f) was on the body's surface when
+ * the body was added (a cut copy has its tet's): what sb_world_get_surface's crack flag is made
+ * of, for callers that derive the surface from sb_world_get_tets themselves. capacity is in tets.
+ * (never allocates) */
+SB_API sb_status sb_world_get_tet_outer_faces(const sb_world* world, uint8_t* out,
+                                              int32_t capacity);
+
 /* The surface of the material inside cut tets (sb_world_cut_plane, a blade, fracture's cuts), in
  * world coordinates at the current positions, 9 doubles a triangle (3 corners x, y, z): each
  * cut copy's face on its cut plane (crack 1), wound out of its material, and the part of each of

@@ -710,6 +710,16 @@ sb_status sb_world_get_tet_fragments(const sb_world* world, int32_t* out, int32_
   return SB_OK;
 }
 
+sb_status sb_world_get_tet_outer_faces(const sb_world* world, uint8_t* out, int32_t capacity) {
+  SB_REQUIRE(world);
+  SB_REQUIRE(out);
+  if (sb_status st =
+          check_room(capacity, world->topo.tet_count, "tets", "sb_world_get_tet_outer_faces"))
+    return st;
+  copy_bytes(out, world->topo.tet_outer_faces.data(), size_t(world->topo.tet_count));
+  return SB_OK;
+}
+
 sb_status sb_world_topology_version(const sb_world* world, uint64_t* out_version) {
   SB_REQUIRE(world);
   SB_REQUIRE(out_version);

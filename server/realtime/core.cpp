@@ -213,6 +213,7 @@ bool Core::init(const Scene& scene, const Config& cfg, int64_t now_ns, std::stri
   nodes_ = landed_nodes_ = c.nodes;
   capacity_nodes_ = c.capacity_nodes;
   tets_ = c.tets;
+  capacity_tets_ = c.capacity_tets;
   scratch_.assign(size_t(3 * capacity_nodes_), 0.0);
   return true;
 }
@@ -323,6 +324,7 @@ sb_world* Core::swap_world(sb_world* fresh) {
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
+  tets_ = c.tets;  // (cuts add tets: sb_world_cut_plane, a blade, fracture_cuts)
   counters_.splits_total = body_splits_ = 0;
   span_ = FractureSpan();
   inflight_valid_ = false;  // multirate: a step of the old world does not land
@@ -381,10 +383,11 @@ bool Core::tick(int64_t now_ns) {
 void Core::note_splits(int32_t before, int64_t tick) {
   sb_step_events ev;
   sb_world_get_events(world_, &ev);
-  if (ev.splits <= 0) return;
+  if (ev.splits <= 0 && ev.tets_cut <= 0) return;
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
+  tets_ = c.tets;  // (cuts add tets: sb_world_cut_plane, a blade, fracture_cuts)
   if (span_.splits == 0) {
     span_.tick_first = tick;
     span_.first_new_node = before;
@@ -474,6 +477,7 @@ sb_world* Core::swap_world_body(sb_world* fresh, const BodyInput& in) {
   sb_counts c;
   sb_world_get_counts(world_, &c);
   nodes_ = c.nodes;
+  tets_ = c.tets;  // (cuts add tets: sb_world_cut_plane, a blade, fracture_cuts)
   body_splits_ = 0;
   span_ = FractureSpan();
   ++topology_version_;
@@ -556,6 +560,10 @@ int32_t Core::copy_positions(float* out3) {
 
 void Core::copy_tets(int32_t* out4) const {
   sb_world_get_tets(world_, out4, tets_);
+}
+
+void Core::copy_outer_faces(uint8_t* out) const {
+  sb_world_get_tet_outer_faces(world_, out, tets_);
 }
 
 void Core::tool_pose(int tool, float position[3], float orientation[4]) const {

@@ -229,6 +229,7 @@ class Core {
   int32_t node_count() const { return multirate() ? landed_nodes_ : nodes_; }
   int32_t node_capacity() const { return capacity_nodes_; }
   int32_t tet_count() const { return tets_; }
+  int32_t tet_capacity() const { return capacity_tets_; }  // room for tets, cut copies included
   const sb_world* world() const { return world_; }
   const sb_tool_def& tool_def(int tool) const { return tools_[size_t(tool)].def; }
 
@@ -238,6 +239,7 @@ class Core {
   // Copies for the outputs into caller buffers sized from node_capacity() and tet_count().
   int32_t copy_positions(float* out3);  // returns the node count
   void copy_tets(int32_t* out4) const;
+  void copy_outer_faces(uint8_t* out) const;  // per tet, its outer-face bits (tet_count())
   void tool_pose(int tool, float position[3], float orientation[4]) const;
 
   // --- multirate (Config::multirate): the body steps every body_divisor() ticks, by that many
@@ -336,7 +338,7 @@ class Core {
   int64_t body_ticks_ = 0;  // body side: periods the world's dt is now
   int32_t landed_nodes_ = 0;
   int64_t body_splits_ = 0, body_unstable_ = 0;  // body side's counts (handed over by land())
-  int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0;
+  int32_t nodes_ = 0, capacity_nodes_ = 0, tets_ = 0, capacity_tets_ = 0;
   int32_t topology_version_ = 0;
   FractureSpan span_;
   Counters counters_;

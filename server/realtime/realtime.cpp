@@ -72,7 +72,8 @@ struct TopologySnap {
   int64_t tick = 0, utime = 0;
   int32_t version = -1, nodes = 0, tets = 0;
   std::vector<float> pos;    // 3 x node capacity
-  std::vector<int32_t> tet;  // 4 x tets
+  std::vector<int32_t> tet;  // 4 x tet capacity (cuts add tets)
+  SurfaceOrigin origin;      // these tets' outer faces (a cut's copies have their tet's)
   SurfaceCopy surface;       // the surface and fragments of these tets (the viewer computes it)
   FractureSpan span;         // splits since the previous snapshot taken by the I/O side
   int64_t splits_total = 0;
@@ -188,8 +189,7 @@ struct Server::Impl {
   std::atomic<sb_world*> fresh_world{nullptr};  // RESET: built by the I/O thread
   sb_counts initial_counts{};  // of the world the server started with (RESET checks)
   std::vector<int32_t> initial_tets;
-  SurfaceOrigin surface_origin;  // its outer faces (a RESET rebuilds the same body)
-  Ring<sb_world*, 8> retired;    // old worlds for the I/O thread to destroy
+  Ring<sb_world*, 8> retired;  // old worlds for the I/O thread to destroy
   Ring<ForceBatch, 256> forces;
   Latest<PositionsSnap> positions;
   Latest<TopologySnap> topology;
@@ -403,6 +403,7 @@ struct Server::Impl {
     std::copy(p.pos.begin(), p.pos.begin() + 3 * p.nodes, t.pos.begin());
     // (the surface of these tets is the viewer thread's work: view_step)
     core.copy_tets(t.tet.data());
+    core.copy_outer_faces(t.origin.outer_faces.data());
     const FractureSpan s = core.take_fracture();
     t.span = carry;
     if (s.splits > 0) {
@@ -476,7 +477,7 @@ struct Server::Impl {
       // library's surface queries would overrun on a large body. A failure (none is expected)
       // sends no triangles.
       TopologySnap& t = topology.front();
-      t.surface.compute(t.tet.data(), t.tets, surface_origin);
+      t.surface.compute(t.tet.data(), t.tets, t.origin);
       encode_topology(t, true, out);
       have_topology = true;
       last_topology_ns = now_ns;
@@ -1081,21 +1082,25 @@ bool Server::init(const Scene& scene, const Config& cfg, const std::string& url,
   m.period_ns = m.core.period_ns();
   m.display_every = std::max<int64_t>(1, std::llround(cfg.rate_hz / cfg.display_rate));
   m.status_every = std::max<int64_t>(1, std::llround(cfg.rate_hz / cfg.status_rate));
-  const size_t cap = size_t(m.core.node_capacity()), tets = size_t(m.core.tet_count());
+  const size_t cap = size_t(m.core.node_capacity()), tets = size_t(m.core.tet_count()),
+               tet_cap = size_t(m.core.tet_capacity());
   m.positions.for_each([&](PositionsSnap& p) { p.pos.assign(3 * cap, 0.f); });
   m.topology.for_each([&](TopologySnap& t) {
     t.pos.assign(3 * cap, 0.f);
-    t.tet.assign(4 * tets, 0);
-    t.surface.reserve(int32_t(tets), int32_t(cap));
+    t.tet.assign(4 * tet_cap, 0);
+    t.origin.outer_faces.assign(tet_cap, 0);
+    t.origin.node_capacity = int32_t(cap);
+    t.surface.reserve(int32_t(tet_cap), int32_t(cap));
   });
   sb_status origin_status = SB_OK;
-  if (!m.surface_origin.take(m.core.world(), &origin_status)) {
+  SurfaceOrigin origin;  // (each topology snapshot copies the outer faces of its tets)
+  if (!origin.take(m.core.world(), &origin_status)) {
     error = std::string("reading the body's surface: ") + sb_last_error();
     return false;
   }
   m.pos_rows.resize(cap);
-  m.tet_rows.resize(tets);
-  m.tri_rows.reserve(4 * tets);
+  m.tet_rows.resize(tet_cap);
+  m.tri_rows.reserve(4 * tet_cap);
   std::vector<int32_t> t0(4 * tets);
   m.core.copy_tets(t0.data());
   m.initial_tets = t0;

@@ -16,27 +16,9 @@ bool SurfaceOrigin::take(const sb_world* world, sb_status* status) {
   *status = sb_world_get_counts(world, &c);
   if (*status != SB_OK) return false;
   node_capacity = c.capacity_nodes;
-  std::vector<int32_t> tets(size_t(4) * size_t(c.tets));
-  int32_t count = 0;
-  *status = sb_world_get_surface(world, nullptr, nullptr, nullptr, 0, &count);
-  std::vector<int32_t> tri(size_t(3) * size_t(count)), of(static_cast<size_t>(count));
-  std::vector<uint8_t> crack(static_cast<size_t>(count));
-  if (*status == SB_OK) *status = sb_world_get_tets(world, tets.data(), c.tets);
-  if (*status == SB_OK)
-    *status = sb_world_get_surface(world, tri.data(), crack.data(), of.data(), count, &count);
-  if (*status != SB_OK) return false;
-  // Each outer triangle is face f of its tet, corners in that face's order.
-  outer_faces.assign(size_t(c.tets), 0);
-  for (int32_t i = 0; i < count; ++i) {
-    if (crack[size_t(i)]) continue;
-    const int32_t* t = &tets[size_t(4 * of[size_t(i)])];
-    for (int f = 0; f < 4; ++f)
-      if (t[kFaceCorners[f][0]] == tri[size_t(3 * i)] &&
-          t[kFaceCorners[f][1]] == tri[size_t(3 * i + 1)] &&
-          t[kFaceCorners[f][2]] == tri[size_t(3 * i + 2)])
-        outer_faces[size_t(of[size_t(i)])] |= uint8_t(1u << f);
-  }
-  return true;
+  outer_faces.assign(size_t(std::max(c.capacity_tets, 0)), 0);  // (room for the tets cuts add)
+  *status = sb_world_get_tet_outer_faces(world, outer_faces.data(), c.capacity_tets);
+  return *status == SB_OK;
 }
 
 void SurfaceCopy::reserve(int32_t tets, int32_t node_capacity) {

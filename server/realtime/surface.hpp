@@ -12,8 +12,9 @@
 
 namespace sbs::rt {
 
-// What compute() needs of the body as it was added: which tet faces were on its surface (a
-// face made by fracture later is a crack face). Taken once from the library, before any split.
+// What compute() needs of the body: which tet faces were on its surface when it was added (a
+// face made by fracture later is a crack face; a cut's copy has its tet's), from the library
+// (sb_world_get_tet_outer_faces), with room for every tet cuts may add.
 struct SurfaceOrigin {
   std::vector<uint8_t> outer_faces;  // per tet: bit f set when face f was on the surface
   int32_t node_capacity = 0;

@@ -242,8 +242,9 @@ static void test_surface_copy(void**) {
 
 // compute() from a copy of the tets gives what the library's queries give (triangles in order,
 // crack flags, per-tet fragments), before and after the block is cut in two and opened at 200
-// random nodes; it allocates nothing, and tets past what it was sized for or node indices past
-// the body's capacity leave it empty with SB_ERR_CAPACITY.
+// random nodes, and after a plane cuts it inside its tets (the copies appended, with their
+// tet's outer faces); it allocates nothing, and tets past what it was sized for or node
+// indices past the body's capacity leave it empty with SB_ERR_CAPACITY.
 static void test_surface_from_tets(void**) {
   sb_world* w = sbt::paper_world();
   sb_counts c;
@@ -252,14 +253,14 @@ static void test_surface_from_tets(void**) {
   sb_status st = SB_OK;
   assert_true(origin.take(w, &st));
   SurfaceCopy lib, own;
-  lib.reserve(c.tets, c.capacity_nodes);
-  own.reserve(c.tets, c.capacity_nodes);
+  lib.reserve(c.capacity_tets, c.capacity_nodes);
+  own.reserve(c.capacity_tets, c.capacity_nodes);
   const size_t room = own.triangles.capacity();
-  std::vector<int32_t> tets(size_t(4 * c.tets));
+  std::vector<int32_t> tets(size_t(4 * c.capacity_tets));
   std::vector<double> x(size_t(3 * c.capacity_nodes));
   SB_CHECK(sb_world_get_positions(w, x.data(), c.capacity_nodes));
   sbt::Rng rng(7);
-  for (int round = 0; round < 3; ++round) {
+  for (int round = 0; round < 4; ++round) {
     if (round == 1) {  // cut in two along x = 0.05
       const double n[3] = {1, 0, 0};
       for (int32_t i = 0; i < c.nodes; ++i)
@@ -270,6 +271,11 @@ static void test_surface_from_tets(void**) {
         const double n[3] = {rng.range(-1, 1), rng.range(-1, 1), rng.range(-1, 1)};
         sb_world_split_node(w, int32_t(rng.next() % uint64_t(c.nodes)), n, nullptr);
       }
+    if (round == 3) {  // a plane through the tets, off the lattice: copies are appended
+      const double point[3] = {0.0437, 0.05, 0.02}, n[3] = {1, 0.2, 0};
+      SB_CHECK(sb_world_cut_plane(w, point, n, nullptr));
+      SB_CHECK(sb_world_get_tet_outer_faces(w, origin.outer_faces.data(), c.capacity_tets));
+    }
     sb_counts now;
     SB_CHECK(sb_world_get_counts(w, &now));
     SB_CHECK(sb_world_get_tets(w, tets.data(), now.tets));
@@ -287,9 +293,10 @@ static void test_surface_from_tets(void**) {
     if (round == 0) assert_int_equal(own.fragments, 1);
     if (round == 1) assert_int_equal(own.fragments, 2);
     if (round == 2) assert_true(own.triangle_count > 2000);  // many crack faces
+    if (round == 3) assert_true(now.tets > c.tets);
   }
   assert_int_equal(own.triangles.capacity(), room);
-  assert_int_equal(own.compute(tets.data(), c.tets + 1, origin), SB_ERR_CAPACITY);
+  assert_int_equal(own.compute(tets.data(), c.capacity_tets + 1, origin), SB_ERR_CAPACITY);
   assert_int_equal(own.triangle_count, 0);
   tets[5] = c.capacity_nodes;
   assert_int_equal(own.compute(tets.data(), c.tets, origin), SB_ERR_CAPACITY);

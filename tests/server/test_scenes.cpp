@@ -242,6 +242,22 @@ static void test_paper_cylinder(void**) {
   check_paper_scene("paper-cylinder.json");
 }
 
+// The shipped blade scene: a blade lowered through the anchored paper block cuts it in two
+// inside its tets (250 of them, into copies with 132 virtual nodes), no split needed, mass kept.
+static void test_paper_blade(void**) {
+  const Run r = run_server("--offline --scene " SB_SOURCE_DIR "/server/scenes/paper-blade.json");
+  if (r.status != 0) fail_msg("paper-blade.json: exit %d: %s", r.status, r.err.c_str());
+  const nlohmann::json j = last_json_line(r.out);
+  std::printf("%s\n", j.dump().c_str());
+  assert_int_equal(j["fragments"].get<int>(), 2);
+  assert_int_equal(j["tets"].get<int>(), 2750);
+  assert_int_equal(j["nodes"].get<int>(), 858);
+  assert_int_equal(j["splits"].get<int>(), 0);
+  assert_true(std::fabs(j["mass_final"].get<double>() - j["mass_initial"].get<double>()) <=
+              4e-16 * j["mass_initial"].get<double>());
+  assert_string_equal(j["status"].get<std::string>().c_str(), "ok");
+}
+
 // The scene's "threads" splits the step among the world's pool: the paper sphere scene run by
 // the server with 1 and 3 threads ends in one state hash (and split count).
 static void test_threads_same_hash(void**) {
@@ -458,13 +474,21 @@ static void test_vtk_frames(void**) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_paper_sphere),      cmocka_unit_test(test_paper_cylinder),
-      cmocka_unit_test(test_bad_scenes),        cmocka_unit_test(test_step_count),
-      cmocka_unit_test(test_integer_fields),    cmocka_unit_test(test_waypoint_orientation),
-      cmocka_unit_test(test_server_section),    cmocka_unit_test(test_name_escaped),
-      cmocka_unit_test(test_sleep_fields),      cmocka_unit_test(test_world_fields),
-      cmocka_unit_test(test_integrator_names),  cmocka_unit_test(test_vtk_frames),
-      cmocka_unit_test(test_material_scenes),   cmocka_unit_test(test_big_scene),
+      cmocka_unit_test(test_paper_sphere),
+      cmocka_unit_test(test_paper_cylinder),
+      cmocka_unit_test(test_paper_blade),
+      cmocka_unit_test(test_bad_scenes),
+      cmocka_unit_test(test_step_count),
+      cmocka_unit_test(test_integer_fields),
+      cmocka_unit_test(test_waypoint_orientation),
+      cmocka_unit_test(test_server_section),
+      cmocka_unit_test(test_name_escaped),
+      cmocka_unit_test(test_sleep_fields),
+      cmocka_unit_test(test_world_fields),
+      cmocka_unit_test(test_integrator_names),
+      cmocka_unit_test(test_vtk_frames),
+      cmocka_unit_test(test_material_scenes),
+      cmocka_unit_test(test_big_scene),
       cmocka_unit_test(test_threads_same_hash),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
