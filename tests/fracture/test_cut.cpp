@@ -472,6 +472,43 @@ static void test_blade_cuts_block(void**) {
   sb_world_destroy(w);
 }
 
+// A cut in a world that sleeps and steps on threads: the sleepers it touches wake, and one
+// script (press, cut across the pressed block, press on) ends in one state hash for 1 and 2
+// threads, with sleeping off and with it on.
+static void test_cut_sleeping_and_threads(void**) {
+  uint64_t hashes[2][2];
+  for (int sleeping = 0; sleeping < 2; ++sleeping)
+    for (int threads = 1; threads <= 2; ++threads) {
+      sb_world_def def = sb_default_world_def();
+      def.threads = threads;
+      def.fracture_cuts = 1;
+      if (sleeping) def.sleep_speed = 1e-3;
+      sb_world* w = sbt::paper_world(def);
+      if (sleeping) SB_CHECK(sb_world_sleep_resting(w, nullptr));
+      const int32_t tool = sbt::press_sphere(w, 60);
+      const double point[3] = {0.0437, 0.05, 0.02}, normal[3] = {1, 0.2, 0};
+      int32_t cut = 0;
+      SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+      assert_true(cut > 100);
+      if (sleeping) assert_true(w->sleeping < w->topo.node_count);
+      for (int k = 0; k < 60; ++k) {
+        sb_pose p;
+        SB_CHECK(sb_tool_get_pose(w, tool, &p));
+        p.position[2] -= 0.0002;
+        SB_CHECK(sb_tool_set_pose(w, tool, &p));
+        SB_CHECK(sb_world_step(w, 1));
+      }
+      sbt::check_topology(w);
+      hashes[sleeping][threads - 1] = sbt::hash(w);
+      sb_world_destroy(w);
+    }
+  std::printf("hashes: sleeping off %016llx %016llx, on %016llx %016llx\n",
+              (unsigned long long)hashes[0][0], (unsigned long long)hashes[0][1],
+              (unsigned long long)hashes[1][0], (unsigned long long)hashes[1][1]);
+  assert_true(hashes[0][0] == hashes[0][1]);
+  assert_true(hashes[1][0] == hashes[1][1]);
+}
+
 // Bad planes and cuts without room are refused with the reason named and the world unchanged.
 static void test_cut_refusals(void**) {
   sb_world_def def = sb_default_world_def();
@@ -524,6 +561,7 @@ int main() {
       cmocka_unit_test(test_press_after_cut),
       cmocka_unit_test(test_fracture_cuts_strands),
       cmocka_unit_test(test_blade_cuts_block),
+      cmocka_unit_test(test_cut_sleeping_and_threads),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }

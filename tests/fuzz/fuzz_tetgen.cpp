@@ -20,6 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     sb_counts c;
     if (sb_world_get_counts(world, &c) != SB_OK || c.nodes <= 0 || c.tets <= 0) std::abort();
     if (c.nodes <= 20000) sb_world_step(world, 1);
+    sbf::cut_and_step(world);
   } else if (std::strlen(sb_last_error()) == 0) {
     std::abort();
   }
