@@ -6,6 +6,10 @@
 namespace sb {
 
 void node_coefficients(sb_integrator method, double m, double c, double h, double out[4]) {
+  if (!(m > 0)) {  // a node with no mass (left in no tet by a cut's repartition) is held still
+    out[0] = out[1] = out[2] = out[3] = 0;
+    return;
+  }
   if (method == SB_INTEGRATOR_SYMPLECTIC_EULER) {
     out[0] = 1.0 - h * c / m;
     out[1] = h / m;
@@ -160,8 +164,9 @@ StepSums solve_implicit(const SpringView& springs, const SolveNodes& nodes, doub
   // Jacobi preconditioner: diagonal of M + h C + h^2 K.
   for (int32_t i = 0; i < n; ++i) {
     const int32_t node = nodes.node(i);
+    // (a node with no mass, held still, has an all-zero row: 1 keeps the quotient finite)
     const double md = mass[node] + h * damping[node];
-    diag[3 * i] = diag[3 * i + 1] = diag[3 * i + 2] = md;
+    diag[3 * i] = diag[3 * i + 1] = diag[3 * i + 2] = md > 0 ? md : 1.0;
   }
   for (int32_t s = 0; s < springs.count; ++s) {
     const double* J = jac + 6 * s;

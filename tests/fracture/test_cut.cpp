@@ -4,6 +4,7 @@
 #include "counting_alloc.hpp"  // so that a test can assert a cut made no allocation
 #include "fracture/cut.hpp"
 #include "fracture/split.hpp"
+#include "physics/integrators.hpp"
 #include "physics/springs.hpp"
 #include "support.hpp"
 
@@ -509,6 +510,16 @@ static void test_cut_sleeping_and_threads(void**) {
   assert_true(hashes[1][0] == hashes[1][1]);
 }
 
+// A node a cut could leave in no tet with no mass is held still by the integrators' coefficients
+// instead of dividing by its zero mass (which would make every later step non-finite).
+static void test_massless_node_held(void**) {
+  for (int m = 0; m < SB_INTEGRATOR_COUNT; ++m) {
+    double coef[4] = {1, 1, 1, 1};
+    sb::node_coefficients(sb_integrator(m), 0.0, 0.0, 0.01, coef);
+    for (double k : coef) assert_true(k == 0);
+  }
+}
+
 // Bad planes and cuts without room are refused with the reason named and the world unchanged.
 static void test_cut_refusals(void**) {
   sb_world_def def = sb_default_world_def();
@@ -562,6 +573,7 @@ int main() {
       cmocka_unit_test(test_fracture_cuts_strands),
       cmocka_unit_test(test_blade_cuts_block),
       cmocka_unit_test(test_cut_sleeping_and_threads),
+      cmocka_unit_test(test_massless_node_held),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
