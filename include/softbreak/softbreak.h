@@ -421,7 +421,8 @@ SB_API sb_status sb_world_fragment_count(const sb_world* world, int32_t* out_cou
 SB_API sb_status sb_world_get_tet_fragments(const sb_world* world, int32_t* out, int32_t capacity);
 
 /* Version of the world's topology (tet corners, springs, surface, fragments). It changes with
- * every body added and every node split, by fracture or by sb_world_split_node, and with nothing
+ * every body added, every node split, by fracture or by sb_world_split_node, and every cut (by
+ * sb_world_cut_plane, a blade or fracture_cuts, which also add tets), and with nothing
  * else: steps without a split, anchors, poses and set_state leave it. Two worlds of a process
  * never share a value (the upper 32 bits number the world, the lower 32 count its changes), so
  * a copy of the surface can be keyed on the version alone. */
