@@ -11,9 +11,12 @@ int32_t fragment_contact_stage(sb_world* w, double* x1, double* v1) {
     fc.version = w->topology_version;
     fc.labelled = true;
   }
-  // A node is put a thousandth of a cell outside the face it left through.
-  const double skin = 1e-3 * w->median_edge;
-  return fragment_contact_resolve(fc, w->topo, w->mass.data(), w->fixed.data(), skin, x1, v1);
+  // A node is put a thousandth of a cell outside the face it left through; the kept broad
+  // phase is made again once a node moved 0.15 of a cell (half its margin: in the paper press a
+  // tenth of a cell made it again every other step, half a cell made its lists long).
+  const double skin = 1e-3 * w->median_edge, margin = 0.3 * w->median_edge;
+  return fragment_contact_resolve(fc, w->topo, w->mass.data(), w->fixed.data(), skin, margin, x1,
+                                  v1);
 }
 
 }  // namespace sb

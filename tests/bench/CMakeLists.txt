@@ -3,6 +3,10 @@ add_executable(bench_step bench_step.cpp)
 target_link_libraries(bench_step PRIVATE softbreak_static softbreak_warnings)
 # the awake-fraction sweep picks the pass (core/sleep.hpp), as the tests switch the SIMD pass
 target_include_directories(bench_step PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+# Fragment contact's cost on the paper press, off against on in the same run, and its stage alone.
+add_executable(bench_fragment_contact bench_fragment_contact.cpp)
+target_link_libraries(bench_fragment_contact PRIVATE softbreak_static softbreak_warnings)
+target_include_directories(bench_fragment_contact PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 
 # Accuracy against cost, stability limits, indentation against Hertz. They use the
 # public API only; tests/bench/run_all_charts.sh runs them and draws the charts.
