@@ -158,6 +158,21 @@ inline void box_grow(double* a, double by) {
   for (int k = 0; k < 3; ++k) a[k] -= by, a[k + 3] += by;
 }
 
+// Candidate i's position: its node's, or a cut face's centre from its copy's corners.
+inline void candidate_position(const FragmentContact& fc, const Topology& topo, int32_t i,
+                               const double* x, double out[3]) {
+  const int32_t t = fc.node_tet[size_t(i)];
+  if (t < 0) {
+    for (int d = 0; d < 3; ++d) out[d] = x[3 * fc.nodes[size_t(i)] + d];
+    return;
+  }
+  const int32_t* tn = &topo.tet_nodes[4 * size_t(t)];
+  const double* w = &fc.node_w[4 * size_t(i)];
+  for (int d = 0; d < 3; ++d)
+    out[d] = w[0] * x[3 * tn[0] + d] + w[1] * x[3 * tn[1] + d] + w[2] * x[3 * tn[2] + d] +
+             w[3] * x[3 * tn[3] + d];
+}
+
 // The nearest point of copy t's cut plane (level set 0) from p, when p is in its material and
 // that point is in the tet: the exit through the material's cut face (the cut polygon is the
 // plane inside the tet; Molino et al. 2004, the virtual node algorithm). False otherwise.
@@ -195,18 +210,26 @@ bool cut_plane_exit(const Topology& topo, const double* x, int32_t t, const doub
 }  // namespace
 
 void FragmentContact::reserve(int32_t node_capacity, int32_t tet_total) {
-  const size_t n = size_t(node_capacity), t = size_t(tet_total);
+  const size_t t = size_t(tet_total);
+  // candidates: nodes, and the centres of copies' cut faces (at most one per tet)
+  const size_t n = size_t(node_capacity) + t;
+  cut_tet.resize(t, 0);
+  cut_w.resize(4 * t, 0.0);
+  cut_count = 0;
+  node_tet.resize(n, -1);
+  node_w.resize(4 * n, 0.0);
   tet_fragment.resize(t, 0);
-  node_fragment.resize(n, -1);
-  node_material.resize(n, 1);
-  built_x.resize(3 * n, 0.0);
+  const size_t nodes_only = size_t(node_capacity);
+  node_fragment.resize(nodes_only, -1);
+  node_material.resize(nodes_only, 1);
+  built_x.resize(3 * nodes_only, 0.0);
   bounds.resize(6 * t, 0.0);
   overlap.resize(6 * t, 0.0);
   nodes.resize(n, 0);
   inner.resize(n, 0);
   stuck.resize(n, 0);
   checked_at.resize(n, 0);
-  node_moved.assign(n, 0);
+  node_moved.assign(nodes_only, 0);
   move_clock = 0;
   pair_first.resize(n, 0);
   pair_count.resize(n, 0);
@@ -245,6 +268,27 @@ void fragment_contact_label(FragmentContact& fc, const Topology& topo, bool frac
       material = topo.tet_phi[size_t(k)] >= 0;
     fc.node_material[size_t(n)] = material;
   }
+  // The copies' cut faces: where a copy's level set is 0 (its edges' sign changes), the centre
+  // of that polygon as weights of the copy's corners. It lies inside the tet, where the other
+  // side's copy of the same tet holds it (the polygon's corners lie on edges, which the other
+  // side's copies share with it, and a translation along them keeps them on their faces).
+  fc.cut_count = 0;
+  if (topo.cut_copies > 0)
+    for (int32_t t = 0; t < topo.tet_count; ++t) {
+      if (!(topo.tet_fraction[size_t(t)] < 1)) continue;
+      const double* phi = &topo.tet_phi[4 * size_t(t)];
+      double w[4] = {0, 0, 0, 0};
+      int crossings = 0;
+      for (const auto& e : kEdgeCorners) {
+        const double pa = phi[e[0]], pb = phi[e[1]];
+        if ((pa >= 0) == (pb >= 0)) continue;
+        const double s = pa / (pa - pb);  // from corner e[0]
+        w[e[0]] += 1 - s, w[e[1]] += s, ++crossings;
+      }
+      if (crossings < 3) continue;
+      for (int k = 0; k < 4; ++k) fc.cut_w[4 * size_t(fc.cut_count) + size_t(k)] = w[k] / crossings;
+      fc.cut_tet[size_t(fc.cut_count++)] = t;
+    }
   // The longest a tet edge gets before its spring breaks is stretch_limit x its rest length;
   // without fracture, twice the longest rest edge covers a body stretched to twice its size.
   double longest = 0;
@@ -351,6 +395,7 @@ bool build_broad_phase(FragmentContact& fc, const Topology& topo, const double* 
     if (f < 0 || box_empty(overlap + 6 * f) || !in_box(overlap + 6 * f, x + 3 * n, reach + half))
       continue;
     fc.nodes[size_t(candidates)] = n;
+    fc.node_tet[size_t(candidates)] = -1;
     // Only a node with material of its own is kept out of the others'.
     fc.inner[size_t(candidates++)] =
         fc.node_material[size_t(n)] && in_box(overlap + 6 * f, x + 3 * n, skin + half);
@@ -384,6 +429,22 @@ bool build_broad_phase(FragmentContact& fc, const Topology& topo, const double* 
           }
     }
   }
+  // The centres of the copies' cut faces near their fragment's overlaps: the material's boundary
+  // there, which its nodes (a cell apart) leave free to pass into another fragment's material.
+  // Their tets are hashed with their corners' (a copy's corners are near its centre).
+  for (int32_t k = 0; k < fc.cut_count; ++k) {
+    const int32_t t = fc.cut_tet[size_t(k)];
+    const int32_t f = fc.tet_fragment[size_t(t)];
+    if (box_empty(overlap + 6 * f)) continue;
+    fc.nodes[size_t(candidates)] = topo.tet_nodes[4 * size_t(t)];  // (of fragment f)
+    fc.node_tet[size_t(candidates)] = t;
+    for (int c = 0; c < 4; ++c)
+      fc.node_w[4 * size_t(candidates) + size_t(c)] = fc.cut_w[4 * size_t(k) + size_t(c)];
+    double q[3];
+    candidate_position(fc, topo, candidates, x, q);
+    if (!in_box(overlap + 6 * f, q, skin + half)) continue;
+    fc.inner[size_t(candidates++)] = 1;
+  }
   fc.used_count = used;
   fc.candidates = candidates;
   fc.last_dropped = dropped;
@@ -400,7 +461,8 @@ bool build_broad_phase(FragmentContact& fc, const Topology& topo, const double* 
     if (!fc.inner[size_t(i)]) continue;
     const int32_t p = fc.nodes[size_t(i)];
     const int32_t fp = fc.node_fragment[size_t(p)];
-    const double* xp = x + 3 * p;
+    double xp[3];
+    candidate_position(fc, topo, i, x, xp);
     const uint32_t b = bucket_of(cell_of(xp[0], inv_cell), cell_of(xp[1], inv_cell),
                                  cell_of(xp[2], inv_cell), mask);
     int32_t count = 0, more = 0;
@@ -475,6 +537,12 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
   int64_t* moved = fc.node_moved.data();
   auto moved_since = [&](int32_t i, int64_t since) {
     if (moved[fc.nodes[size_t(i)]] > since) return true;
+    if (const int32_t t = fc.node_tet[size_t(i)]; t >= 0) {
+      const int32_t* tn = &topo.tet_nodes[4 * size_t(t)];
+      if (moved[tn[0]] > since || moved[tn[1]] > since || moved[tn[2]] > since ||
+          moved[tn[3]] > since)
+        return true;
+    }
     const int32_t count = fc.pair_count[size_t(i)];
     if (count < 0) return true;
     const int32_t* list = &fc.pair_tet[size_t(fc.pair_first[size_t(i)])];
@@ -492,9 +560,11 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
       if (!fc.inner[size_t(i)] || fc.stuck[size_t(i)] >= kStuckPushes) continue;
       if (pass > 0 && !moved_since(i, fc.checked_at[size_t(i)])) continue;
       fc.checked_at[size_t(i)] = fc.move_clock;
-      const int32_t p = fc.nodes[size_t(i)];
+      // The point: a node, or the centre of copy pt's cut face.
+      const int32_t p = fc.nodes[size_t(i)], pt = fc.node_tet[size_t(i)];
       const int32_t fp = fc.node_fragment[size_t(p)];
-      double* xp = x1 + 3 * p;
+      double xp[3];
+      candidate_position(fc, topo, i, x1, xp);
       const uint32_t b = bucket_of(cell_of(xp[0], inv_cell), cell_of(xp[1], inv_cell),
                                    cell_of(xp[2], inv_cell), mask);
       int32_t inside = -1;
@@ -646,30 +716,64 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
         gap = dot3(dir, d);
       }
       const int corners = best_q[3] >= 0 ? 4 : 3;
-      const double wp = weight(p);
+      // A cut face's centre moves its copy's four corners together, as one body of their masses
+      // (moving them by their weights would fold the light copy instead of moving it): the
+      // same constraint on a point of inverse mass wp.
+      const int ends = pt >= 0 ? 4 : 1;
+      const int32_t* pn = pt >= 0 ? &topo.tet_nodes[4 * size_t(pt)] : &p;
+      double wp = weight(p);
+      if (pt >= 0) {
+        double total = 0;
+        bool held = false;
+        for (int a = 0; a < 4; ++a) total += mass[pn[a]], held |= !(weight(pn[a]) > 0);
+        wp = held ? 0.0 : 1 / total;
+      }
+      // A copy's cut plane likewise moves its tet's four corners together (weight 1 each, of
+      // inverse mass 1 / their masses), a face its corners by their weights.
+      double qw[4] = {0, 0, 0, 0}, qinv[4] = {0, 0, 0, 0};
+      if (corners == 4) {
+        double total = 0;
+        bool held = false;
+        for (int m = 0; m < 4; ++m) total += mass[best_q[m]], held |= !(weight(best_q[m]) > 0);
+        for (int m = 0; m < 4; ++m) qw[m] = 1, qinv[m] = held ? 0.0 : 1 / total;
+      } else {
+        for (int m = 0; m < 3; ++m) qw[m] = best_w[m], qinv[m] = weight(best_q[m]);
+      }
       double wsum = wp;
-      for (int k = 0; k < corners; ++k) wsum += best_w[k] * best_w[k] * weight(best_q[k]);
+      if (corners == 4)
+        wsum += qinv[0];
+      else
+        for (int m = 0; m < 3; ++m) wsum += qw[m] * qw[m] * qinv[m];
       if (!(wsum > 0)) continue;  // every node involved is fixed
       // Constraint C = dir.(p - sum w_i q_i) - skin >= 0; lambda = -C / sum w_j |grad_j C|^2.
       const double lambda = (skin - gap) / wsum;
-      for (int k = 0; k < 3; ++k) xp[k] += lambda * wp * dir[k];
-      for (int m = 0; m < corners; ++m) {
-        const double wq = lambda * weight(best_q[m]) * best_w[m];
-        for (int k = 0; k < 3; ++k) x1[3 * best_q[m] + k] -= wq * dir[k];
-      }
-      // Inelastic along dir: the approach speed goes, with the same weights.
-      double vrel = dot3(v1 + 3 * p, dir);
-      for (int m = 0; m < corners; ++m) vrel -= best_w[m] * dot3(v1 + 3 * best_q[m], dir);
+      for (int a = 0; a < ends; ++a)
+        for (int k = 0; k < 3; ++k) x1[3 * pn[a] + k] += lambda * wp * dir[k];
+      for (int m = 0; m < corners; ++m)
+        for (int k = 0; k < 3; ++k) x1[3 * best_q[m] + k] -= lambda * qinv[m] * qw[m] * dir[k];
+      // Inelastic along dir: the approach speed goes, with the same weights (a body's speed is
+      // the mass-weighted mean of its nodes').
+      auto mean_speed = [&](const int32_t* q, int count) {
+        double mv = 0, m = 0;
+        for (int a = 0; a < count; ++a)
+          mv += mass[q[a]] * dot3(v1 + 3 * q[a], dir), m += mass[q[a]];
+        return mv / m;
+      };
+      double vrel = pt >= 0 ? mean_speed(pn, 4) : dot3(v1 + 3 * p, dir);
+      if (corners == 4)
+        vrel -= mean_speed(best_q, 4);
+      else
+        for (int m = 0; m < 3; ++m) vrel -= best_w[m] * dot3(v1 + 3 * best_q[m], dir);
       if (vrel < 0) {
         const double mu = -vrel / wsum;
-        for (int k = 0; k < 3; ++k) v1[3 * p + k] += mu * wp * dir[k];
-        for (int m = 0; m < corners; ++m) {
-          const double wq = mu * weight(best_q[m]) * best_w[m];
-          for (int k = 0; k < 3; ++k) v1[3 * best_q[m] + k] -= wq * dir[k];
-        }
+        for (int a = 0; a < ends; ++a)
+          for (int k = 0; k < 3; ++k) v1[3 * pn[a] + k] += mu * wp * dir[k];
+        for (int m = 0; m < corners; ++m)
+          for (int k = 0; k < 3; ++k) v1[3 * best_q[m] + k] -= mu * qinv[m] * qw[m] * dir[k];
       }
       ++fc.move_clock;
       moved[p] = fc.move_clock;
+      for (int a = 1; a < ends; ++a) moved[pn[a]] = fc.move_clock;
       for (int m = 0; m < corners; ++m) moved[best_q[m]] = fc.move_clock;
       ++pass_pushes;
     }

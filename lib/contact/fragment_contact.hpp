@@ -43,6 +43,10 @@ struct FragmentContact {
   std::vector<int32_t> tet_fragment;   // (tets)
   std::vector<int32_t> node_fragment;  // (node_capacity) -1: in no tet
   std::vector<uint8_t> node_material;  // (node_capacity) 1: level set >= 0 in one of its tets
+  // The copies with a cut face, and its centre's barycentric weights in the copy (4 x tets).
+  std::vector<int32_t> cut_tet;
+  std::vector<double> cut_w;
+  int32_t cut_count = 0;
   // Which faces of a tet are on its fragment's surface (bit f: face f), found when the narrow
   // phase first needs them after a relabel (faces_stamp == generation).
   std::vector<uint8_t> tet_faces;    // (tets)
@@ -51,20 +55,25 @@ struct FragmentContact {
 
   // --- broad phase, kept while no node moved more than half the margin (built_x) ---
   bool built = false;
-  int32_t built_generation = -1;    // labels' generation it was made for
-  double margin = 0;                // how far bounds were grown
-  std::vector<double> built_x;      // (3 x node_capacity) positions it was made from
-  std::vector<double> bounds;       // (6 x tets) per fragment: lo xyz, hi xyz of its nodes
-  std::vector<double> overlap;      // (6 x tets) per fragment: bounds of its overlaps with others
-  std::vector<int32_t> nodes;       // (node_capacity) candidate nodes
-  std::vector<uint8_t> inner;       // (node_capacity) per candidate: inside its own overlap bounds
-  std::vector<uint8_t> stuck;       // (node_capacity) per candidate: pushes with no free way out
-  std::vector<int64_t> checked_at;  // (node_capacity) per candidate: move_clock when looked at
+  int32_t built_generation = -1;  // labels' generation it was made for
+  double margin = 0;              // how far bounds were grown
+  std::vector<double> built_x;    // (3 x node_capacity) positions it was made from
+  std::vector<double> bounds;     // (6 x tets) per fragment: lo xyz, hi xyz of its nodes
+  std::vector<double> overlap;    // (6 x tets) per fragment: bounds of its overlaps with others
+  // Candidates (node_capacity + tets): nodes, and the centres of copies' cut faces (node_tet
+  // >= 0: the point of weights node_w, 4 per candidate, in that copy); the arrays marked
+  // "(candidates)" are as long.
+  std::vector<int32_t> nodes;
+  std::vector<int32_t> node_tet;
+  std::vector<double> node_w;
+  std::vector<uint8_t> inner;       // (candidates): inside its own overlap bounds
+  std::vector<uint8_t> stuck;       // (candidates): pushes with no free way out
+  std::vector<int64_t> checked_at;  // (candidates): move_clock when looked at
   std::vector<int64_t> node_moved;  // (node_capacity) move_clock of the node's last push
   int64_t move_clock = 0;           // pushes made since the body was added
-  std::vector<int32_t> pair_first;  // (node_capacity) per candidate: its tets in pair_tet
-  std::vector<int32_t> pair_count;  // (node_capacity) per candidate; -1: too many, use the grid
-  std::vector<int32_t> pair_wide;   // (node_capacity) per candidate: tets near it after those
+  std::vector<int32_t> pair_first;  // (candidates): its tets in pair_tet
+  std::vector<int32_t> pair_count;  // (candidates); -1: too many, use the grid
+  std::vector<int32_t> pair_wide;   // (candidates): tets near it after those
   std::vector<int32_t> pair_tet;    // (kPairsPerNode x node_capacity)
   std::vector<int32_t> near_tet;    // (tets) a push's tets of the fragment it leaves
   std::vector<double> near_bounds;  // (6 x tets) and their bounds

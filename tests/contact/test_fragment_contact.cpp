@@ -273,6 +273,151 @@ void paper_press_with_pieces(void**) {
   assert_true(quiet_overlaps[0] * 3 <= quiet_overlaps[2]);
 }
 
+// The paper block cut in two by sb_world_cut_plane off the mesh's lattice, at x = 0.0437 between
+// the node layers at 0.04 and 0.05: free, no gravity, fragment contact on. Each half's copies of
+// the cut tets span the whole slab between the layers (their material only the half's side), so
+// each half's copies overlap the other half's material there.
+constexpr double kCell = 0.01, kCutX = 0.0437;
+
+sb_world* cut_block(bool thrown = false) {
+  sb_world_def def = sb_default_world_def();
+  if (thrown) {
+    // Undamped, as tests/bench/cut_frames throws them: the paper's alpha (a drag on every node)
+    // would stop them in a millisecond; implicit Euler is stable without it.
+    def.damping_alpha = 0;
+    def.integrator = SB_INTEGRATOR_IMPLICIT_EULER;
+  }
+  def.gravity[2] = 0;
+  def.fragment_contact = 1;
+  def.fracture = 0;  // two fragments throughout: a split would make more
+  sb_world* w = sbt::paper_world(def, false);
+  const double point[3] = {kCutX, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  int32_t cut = 0;
+  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+  assert_true(cut > 0);
+  int32_t fragments = 0;
+  SB_CHECK(sb_world_fragment_count(w, &fragments));
+  assert_int_equal(fragments, 2);
+  return w;
+}
+
+// At rest the two halves stay where they are: nothing of one is inside the other's material
+// (a node in a copy's tet on the copy's empty side is not), so nothing is pushed apart. Every
+// node is given a small random velocity (1 mm/s, each half's mean taken out) so that nodes leave
+// the lattice and the copies' tets really hold nodes of the other half; each half's centre must
+// stay where it was.
+void cut_halves_stay_at_rest(void**) {
+  sb_world* w = cut_block();
+  Frame f = frame_of(w);
+  const int32_t left = f.node_fragment[0];  // node 0 is at the origin
+  const size_t nodes = f.node_fragment.size();
+  std::vector<double> v(3 * nodes, 0.0), mean(6, 0.0);
+  std::vector<double> count(2, 0.0);
+  uint64_t seed = 12345;
+  for (size_t n = 0; n < nodes; ++n) {
+    const int side = f.node_fragment[n] == left ? 0 : 1;
+    for (int d = 0; d < 3; ++d) {
+      seed ^= seed << 13, seed ^= seed >> 7, seed ^= seed << 17;
+      v[3 * n + size_t(d)] = 0.001 * (double(seed % 2001) / 1000 - 1);
+      mean[size_t(3 * side + d)] += v[3 * n + size_t(d)];
+    }
+    count[size_t(side)] += 1;
+  }
+  for (size_t n = 0; n < nodes; ++n) {
+    const int side = f.node_fragment[n] == left ? 0 : 1;
+    for (int d = 0; d < 3; ++d)
+      v[3 * n + size_t(d)] -= mean[size_t(3 * side + d)] / count[size_t(side)];
+  }
+  SB_CHECK(sb_world_set_state(w, f.x.data(), v.data(), int32_t(nodes)));
+  auto centre_x = [&](const Frame& g, int side) {
+    double sum = 0;
+    for (size_t n = 0; n < nodes; ++n)
+      if ((g.node_fragment[n] == left ? 0 : 1) == side) sum += g.x[3 * n];
+    return sum / count[size_t(side)];
+  };
+  const double c0[2] = {centre_x(f, 0), centre_x(f, 1)};
+  int64_t pushes = 0;
+  double drift = 0;
+  for (int step = 0; step < 300; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    pushes += w->fragments.last_pushes;
+    f = frame_of(w);
+    for (int side = 0; side < 2; ++side)
+      drift = std::max(drift, std::fabs(centre_x(f, side) - c0[side]));
+  }
+  std::printf("  cut block at rest, 300 steps: %lld projections, a half's centre moved %.3e m\n",
+              (long long)pushes, drift);
+  assert_true(drift < 0.01 * kCell);
+  sb_world_destroy(w);
+}
+
+// Where each half's cut face is along x: the mean x of the corners of its cut surface's crack
+// triangles facing along x (sb_world_get_cut_surface; the copies' clipped faces there face
+// other ways or are not on the surface).
+void cut_faces_x(const sb_world* w, const Frame& f, int32_t left, double out[2]) {
+  int32_t count = 0;
+  SB_CHECK(sb_world_get_cut_surface(w, nullptr, nullptr, nullptr, 0, &count));
+  std::vector<double> pos(size_t(9 * count));
+  std::vector<uint8_t> crack(static_cast<size_t>(count));
+  std::vector<int32_t> tets(static_cast<size_t>(count));
+  SB_CHECK(sb_world_get_cut_surface(w, pos.data(), crack.data(), tets.data(), count, &count));
+  double sum[2] = {0, 0}, n[2] = {0, 0};
+  for (int32_t i = 0; i < count; ++i) {
+    const double* p = &pos[size_t(9 * i)];
+    double u[3], v[3];
+    for (int d = 0; d < 3; ++d) u[d] = p[3 + d] - p[d], v[d] = p[6 + d] - p[d];
+    const double c[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                         u[0] * v[1] - u[1] * v[0]};
+    const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+    if (!crack[size_t(i)] || !(std::fabs(c[0]) > 0.9 * len)) continue;
+    const int side = f.tet_fragment[size_t(tets[size_t(i)])] == left ? 0 : 1;
+    sum[side] += (p[0] + p[3] + p[6]) / 3, n[side] += 1;
+  }
+  for (int k = 0; k < 2; ++k) out[k] = n[k] > 0 ? sum[k] / n[k] : NAN;
+}
+
+// The cut halves thrown at each other (0.05 m/s each along x, undamped) meet at the cut plane:
+// their cut faces, together there at the start, neither pass through each other nor are held
+// apart while in contact by more than a fifth of a cell (a step's relative travel is a tenth),
+// and the halves bounce off each other (the left one moving back at the end).
+void cut_halves_meet_at_the_plane(void**) {
+  sb_world* w = cut_block(true);
+  Frame f = frame_of(w);
+  const int32_t left = f.node_fragment[0];  // node 0 is at the origin
+  const size_t nodes = f.node_fragment.size();
+  double faces[2];
+  cut_faces_x(w, f, left, faces);
+  assert_true(std::fabs(faces[0] - kCutX) < 1e-9 && std::fabs(faces[1] - kCutX) < 1e-9);
+  std::vector<double> v(3 * nodes, 0.0);
+  double left_mass = 0;
+  for (size_t n = 0; n < nodes; ++n) v[3 * n] = f.node_fragment[n] == left ? 0.05 : -0.05;
+  SB_CHECK(sb_world_set_state(w, f.x.data(), v.data(), int32_t(nodes)));
+  double deepest = 0, pressed_apart = 0;  // the gap's extremes, the second while in contact
+  int64_t pushes = 0;
+  for (int step = 0; step < 100; ++step) {
+    SB_CHECK(sb_world_step(w, 1));
+    pushes += w->fragments.last_pushes;
+    f = frame_of(w);
+    cut_faces_x(w, f, left, faces);
+    const double gap = faces[1] - faces[0];  // < 0: passed through each other
+    deepest = std::min(deepest, gap);
+    if (w->fragments.last_pushes > 0) pressed_apart = std::max(pressed_apart, gap);
+  }
+  SB_CHECK(sb_world_get_velocities(w, v.data(), int32_t(nodes)));
+  double left_momentum = 0;
+  for (size_t n = 0; n < nodes; ++n)
+    if (f.node_fragment[n] == left) left_momentum += w->mass[n] * v[3 * n], left_mass += w->mass[n];
+  std::printf(
+      "  cut halves thrown together: cut faces at most %.5f m through each other, %.5f m apart "
+      "while in contact, %lld projections, the left half at %.4f m/s after\n",
+      -deepest, pressed_apart, (long long)pushes, left_momentum / left_mass);
+  assert_true(pushes > 0);
+  assert_true(deepest > -0.2 * kCell);
+  assert_true(pressed_apart < 0.2 * kCell);
+  assert_true(left_momentum < 0);
+  sb_world_destroy(w);
+}
+
 void bad_value_is_refused(void**) {
   sb_world* w = sbt::paper_world();
   sb_world_def def = sb_default_world_def();
@@ -311,6 +456,8 @@ int main() {
       cmocka_unit_test(without_it_the_piece_falls_through),
       cmocka_unit_test(collision_keeps_momentum),
       cmocka_unit_test(paper_press_with_pieces),
+      cmocka_unit_test(cut_halves_stay_at_rest),
+      cmocka_unit_test(cut_halves_meet_at_the_plane),
       cmocka_unit_test(bad_value_is_refused),
       cmocka_unit_test(point_in_tet_matches),
   };
