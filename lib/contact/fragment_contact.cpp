@@ -565,8 +565,11 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
       const int32_t fp = fc.node_fragment[size_t(p)];
       double xp[3];
       candidate_position(fc, topo, i, x1, xp);
-      const uint32_t b = bucket_of(cell_of(xp[0], inv_cell), cell_of(xp[1], inv_cell),
-                                   cell_of(xp[2], inv_cell), mask);
+      // Its grid bucket, found only when needed (most candidates are inside nothing).
+      auto bucket = [&] {
+        return bucket_of(cell_of(xp[0], inv_cell), cell_of(xp[1], inv_cell),
+                         cell_of(xp[2], inv_cell), mask);
+      };
       int32_t inside = -1;
       auto holds = [&](int32_t t) {
         return fc.tet_fragment[size_t(t)] != fp && near_box(t, xp, 0) &&
@@ -578,10 +581,11 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
         for (int32_t k = 0; k < count && inside < 0; ++k)
           if (holds(list[k])) inside = list[k];
       } else {
-        for (int32_t e = fc.head[b]; e >= 0 && inside < 0; e = fc.entry_next[size_t(e)])
+        for (int32_t e = fc.head[bucket()]; e >= 0 && inside < 0; e = fc.entry_next[size_t(e)])
           if (holds(fc.entry_tet[size_t(e)])) inside = fc.entry_tet[size_t(e)];
       }
       if (inside < 0) continue;
+      const uint32_t b = bucket();
       double s[4], nrm[4][3];  // the containing tet's faces, for the way out of last resort
       if (!face_distances(topo, x1, inside, xp, s, nrm)) continue;
       const int32_t fb = fc.tet_fragment[size_t(inside)];
