@@ -142,8 +142,9 @@ typedef struct sb_world_def {
      the body instead of falling through it): after the tools' contact, a node inside another
      fragment's tet is projected out through that fragment's surface, moving the node and the
      face inversely to their masses (momentum kept), and its approach speed along the face normal
-     is removed. Costs nothing while the body is one piece. Two lips of one crack are one
-     fragment and are not kept apart. (0) */
+     is removed. A cut tet's copy counts only where it holds material (its side of the cut),
+     and the centres of its cut faces are kept out too. Costs nothing while the body is one
+     piece. Two lips of one crack are one fragment and are not kept apart. (0) */
   int32_t fragment_contact;
   /* 1 = where no node split can separate an over-stretched spring (a strand one tet thick: every
      tet of both ends holds it), fracture cuts the tets holding it by the plane through its
