@@ -448,8 +448,18 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     w->mass[size_t(to)] += given;
     a = b;
   }
+  // Every node whose mass or springs changed gets its damping and integrator coefficients
+  // again: the cut tets' nodes, the new virtual nodes, and an earlier virtual node that took
+  // mass (it is no corner of a cut tet; its old coefficients were for its old, lighter mass).
   for (int32_t i = 0; i < node_count; ++i) node_refresh_coefficients(w, cw.nodes[size_t(i)]);
   for (int32_t j = 0; j < added; ++j) node_refresh_coefficients(w, first_new + j);
+  for (int32_t i = 0; i < nt; ++i) {
+    const int32_t to = cw.transfers[size_t(i)].to;
+    if (to < first_new && cw.node_mark[size_t(to)] != mark) {
+      node_wake(w, to);
+      node_refresh_coefficients(w, to);
+    }
+  }
 
   for (int32_t s = 0; s < cut; ++s) cw.tet_slot[size_t(cw.tets[size_t(s)])] = -1;
   w->events.tets_cut += cut;

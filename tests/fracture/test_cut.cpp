@@ -510,6 +510,66 @@ static void test_cut_sleeping_and_threads(void**) {
   assert_true(hashes[1][0] == hashes[1][1]);
 }
 
+namespace {
+// Cuts the tets holding spring a-b by the plane through its middle, perpendicular to it.
+int32_t local_cut(sb_world* w, int32_t a, int32_t b) {
+  const sb::Topology& topo = w->topo;
+  int32_t tets[sb::kCutMaxStar], count = 0;
+  for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0; k = topo.corner_next[size_t(k)]) {
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * (k >> 2))];
+    if (tn[0] == b || tn[1] == b || tn[2] == b || tn[3] == b) tets[count++] = k >> 2;
+  }
+  const double* x = w->pos();
+  double mid[3], unit[3], len = 0;
+  for (int d = 0; d < 3; ++d) {
+    mid[d] = 0.5 * (x[3 * a + d] + x[3 * b + d]);
+    unit[d] = x[3 * b + d] - x[3 * a + d];
+    len += unit[d] * unit[d];
+  }
+  for (double& u : unit) u /= std::sqrt(len);
+  return sb::cut_by_plane(w, mid, unit, tets, count);
+}
+}  // namespace
+
+// Cuts in turn across a pressed block (local cuts, a plane through every third tet, the rest of
+// that plane, a second plane across it, local cuts across the copies), then steps: stable. A
+// later cut moves mass onto an earlier cut's virtual node, which is no corner of the tets it
+// cuts; its integrator coefficients were once left for its old, lighter mass, and the next
+// step diverged.
+static void test_cut_series_stays_stable(void**) {
+  const int L = 11;  // nodes a side of the paper block's lattice
+  auto node = [&](int i, int j, int l) { return int32_t(i + L * (j + L * l)); };
+  for (int material = 0; material < 2; ++material) {
+    sb_world_def def = sb_default_world_def();
+    if (material) def.youngs_modulus = 4500;
+    sb_world* w = sbt::paper_world(def);
+    sbt::press_sphere(w, 40);
+    const double m0 = sbt::total_mass(w);
+    local_cut(w, node(3, 3, 2), node(4, 3, 2));
+    local_cut(w, node(4, 3, 2), node(5, 3, 2));
+    local_cut(w, node(6, 6, 3), node(6, 7, 3));
+    std::vector<int32_t> listed;
+    for (int32_t t = 0; t < w->topo.tet_count; t += 3) listed.push_back(t);
+    const double p1[3] = {0.05, 0.0437, 0.02}, n1[3] = {0.1, 1, 0.2};
+    const double nl = std::sqrt(0.01 + 1 + 0.04);
+    const double u1[3] = {n1[0] / nl, n1[1] / nl, n1[2] / nl};
+    assert_true(sb::cut_by_plane(w, p1, u1, listed.data(), int32_t(listed.size())) > 0);
+    assert_true(sb::cut_by_plane(w, p1, u1, nullptr, 0) > 0);
+    const double p2[3] = {0.0437, 0.05, 0.02}, n2[3] = {1, 0.3, 0.1};
+    SB_CHECK(sb_world_cut_plane(w, p2, n2, nullptr));
+    local_cut(w, node(4, 5, 2), node(5, 5, 2));
+    local_cut(w, node(5, 4, 3), node(5, 5, 3));
+    for (int k = 0; k < 30; ++k) SB_CHECK(sb_world_step(w, 1));
+    int64_t unstable = 0;
+    SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSTABLE, &unstable));
+    assert_int_equal(unstable, 0);
+    assert_true(std::fabs(sbt::total_mass(w) - m0) <= 1e-15 * m0);
+    std::printf("material %d: %d cut copies, %d fragments, stable\n", material, w->topo.cut_copies,
+                fragments(w));
+    sb_world_destroy(w);
+  }
+}
+
 // A node a cut could leave in no tet with no mass is held still by the integrators' coefficients
 // instead of dividing by its zero mass (which would make every later step non-finite).
 static void test_massless_node_held(void**) {
@@ -574,6 +634,7 @@ int main() {
       cmocka_unit_test(test_blade_cuts_block),
       cmocka_unit_test(test_cut_sleeping_and_threads),
       cmocka_unit_test(test_massless_node_held),
+      cmocka_unit_test(test_cut_series_stays_stable),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
