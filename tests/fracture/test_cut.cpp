@@ -51,6 +51,60 @@ int32_t fragments(const sb_world* w) {
   return n;
 }
 
+// Everything a cut writes that later steps read, hashed: the state hash (nodes, topology,
+// incidence lists, copies' material) and what it leaves out, the tets' shares of k, every
+// spring's k and original rest length, the nodes' damping and integrator coefficients, the
+// awake list's order, the versions the step's lists follow, and the cut's own links between a
+// material point's nodes (which later cuts search).
+uint64_t cut_result_hash(const sb_world* w) {
+  uint64_t h = sbt::hash(w);
+  auto mix = [&](const void* data, size_t bytes) {
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ull;  // FNV-1a 64
+  };
+  const sb::Topology& t = w->topo;
+  const size_t n = size_t(t.node_count), tets = size_t(t.tet_count), s = size_t(t.spring_count);
+  mix(t.tet_edge_k.data(), sizeof(double) * 6 * tets);
+  mix(t.tet_k.data(), sizeof(double) * tets);
+  mix(t.tet_fraction.data(), sizeof(double) * tets);
+  mix(t.tet_phi.data(), sizeof(double) * 4 * tets);
+  mix(t.spring_k.data(), sizeof(double) * s);
+  mix(t.spring_rest0.data(), sizeof(double) * s);
+  mix(w->damping.data(), sizeof(double) * n);
+  mix(w->coef.data(), sizeof(double) * size_t(sb::kCoefPerNode) * n);
+  mix(w->fixed.data(), n);
+  mix(&w->awake_count, sizeof w->awake_count);
+  mix(w->awake.data(), sizeof(int32_t) * size_t(w->awake_count));
+  mix(w->cut_work.origin.data(), sizeof(int32_t) * n);
+  mix(w->cut_work.twin_next.data(), sizeof(int32_t) * n);
+  const uint64_t versions[3] = {w->topology_version, w->awake_version,
+                                uint64_t(w->events.tets_cut)};
+  mix(versions, sizeof versions);
+  mix(&t.cut_copies, sizeof t.cut_copies);
+  mix(&t.k_shared, sizeof t.k_shared);
+  return h;
+}
+
+// The tets holding spring a-b cut by the plane through its middle perpendicular to it (what
+// fracture_cuts does for a strand no split can separate); returns cut_by_plane's result.
+int32_t local_cut(sb_world* w, int32_t a, int32_t b) {
+  const sb::Topology& topo = w->topo;
+  int32_t tets[sb::kCutMaxStar], count = 0;
+  for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0; k = topo.corner_next[size_t(k)]) {
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * (k >> 2))];
+    if (tn[0] == b || tn[1] == b || tn[2] == b || tn[3] == b) tets[count++] = k >> 2;
+  }
+  const double* x = w->pos();
+  double mid[3], unit[3], len = 0;
+  for (int d = 0; d < 3; ++d) {
+    mid[d] = 0.5 * (x[3 * a + d] + x[3 * b + d]);
+    unit[d] = x[3 * b + d] - x[3 * a + d];
+    len += unit[d] * unit[d];
+  }
+  for (double& u : unit) u /= std::sqrt(len);
+  return sb::cut_by_plane(w, mid, unit, tets, count);
+}
+
 }  // namespace
 
 // The material fraction of a linear level set in a tet: known values, symmetry, and a Monte
@@ -561,6 +615,111 @@ static void test_cut_refusals(void**) {
   assert_non_null(std::strstr(sb_last_error(), "max_tets"));
 }
 
+// The results of a fixed series of cuts, pinned to the last bit: local cuts of single springs
+// (next to each other, at the anchored bottom, across copies cut before, of a spring a cut
+// made), a plane through listed tets and one through the whole block, then steps; in the
+// paper's mode and with a material. And the paper press with fracture_cuts, and a blade
+// lowered through the block (tets cut in turn, a step apart, sharing the virtual nodes of
+// earlier cuts). A faster cut must leave these as they are (node numbering, spring order,
+// masses, shares of k, lists' order). To regenerate after an intended change: run the test; it
+// prints the values to paste here.
+static void test_cut_results_pinned(void**) {
+  // [material][after the cuts, after the steps]
+  const uint64_t expected_series[2][2] = {{0x7ebf100579be1fe7ull, 0x9263799e39b47170ull},
+                                          {0x4fb3659282ecf183ull, 0x3e502dd967fe8978ull}};
+  const uint64_t expected_press = 0xd1cb0d854eec9761ull;
+  const uint64_t expected_blade = 0xf9efc718e6a94cf9ull;
+  const int32_t L = 11;  // nodes a side of the paper block's lattice (10 x 10 x 5 cells)
+  auto node = [&](int i, int j, int l) { return int32_t(i + L * (j + L * l)); };
+  bool ok = true;
+  for (int material = 0; material < 2; ++material) {
+    sb_world_def def = sb_default_world_def();
+    if (material) def.youngs_modulus = 4500;
+    sb_world* w = sbt::paper_world(def);
+    sbt::press_sphere(w, 40);  // a deformed block: the planes meet the lattice off its nodes
+    int64_t cut_sum = 0;
+    const long a0 = sbt::allocations();
+    // local cuts: x, y, z and diagonal springs, two sharing a node, one at the anchored bottom
+    const int32_t springs[][2] = {{node(3, 3, 2), node(4, 3, 2)}, {node(4, 3, 2), node(5, 3, 2)},
+                                  {node(6, 6, 3), node(6, 7, 3)}, {node(2, 7, 1), node(2, 7, 2)},
+                                  {node(5, 5, 0), node(6, 5, 0)}, {node(7, 2, 4), node(7, 3, 4)},
+                                  {node(4, 4, 2), node(4, 4, 3)}};
+    for (const auto& sp : springs) cut_sum = cut_sum * 31 + local_cut(w, sp[0], sp[1]);
+    // diagonals: the first spring of a few nodes that is not on the lattice's axes
+    for (int32_t a : {node(5, 6, 2), node(8, 8, 3)}) {
+      const sb::Topology& t = w->topo;
+      for (int32_t e = t.node_first_end[size_t(a)]; e >= 0; e = t.end_next[size_t(e)]) {
+        const int32_t b = t.spring_nodes[size_t(e ^ 1)];
+        if (b < t.node_count && std::abs(b - a) != 1 && std::abs(b - a) != L &&
+            std::abs(b - a) != L * L) {
+          cut_sum = cut_sum * 31 + local_cut(w, a, b);
+          break;
+        }
+      }
+    }
+    assert_int_equal(sbt::allocations(), a0);
+    // a plane through listed tets (every third tet), then one through the whole block
+    std::vector<int32_t> listed;
+    for (int32_t t = 0; t < w->topo.tet_count; t += 3) listed.push_back(t);
+    const double p1[3] = {0.05, 0.0437, 0.02}, n1[3] = {0.1, 1, 0.2};
+    const double nl1 = std::sqrt(0.01 + 1 + 0.04);
+    const double u1[3] = {n1[0] / nl1, n1[1] / nl1, n1[2] / nl1};
+    const long a1 = sbt::allocations();
+    cut_sum = cut_sum * 31 + sb::cut_by_plane(w, p1, u1, listed.data(), int32_t(listed.size()));
+    // the rest of that plane's tets, cut in a second call (they meet the first call's copies)
+    cut_sum = cut_sum * 31 + sb::cut_by_plane(w, p1, u1, nullptr, 0);
+    const double p2[3] = {0.0437, 0.05, 0.02}, n2[3] = {1, 0.3, 0.1};
+    int32_t cut = 0;
+    SB_CHECK(sb_world_cut_plane(w, p2, n2, &cut));
+    cut_sum = cut_sum * 31 + cut;
+    // local cuts across copies cut before, and of the newest spring (between copies' nodes)
+    cut_sum = cut_sum * 31 + local_cut(w, node(4, 5, 2), node(5, 5, 2));
+    cut_sum = cut_sum * 31 + local_cut(w, node(5, 4, 3), node(5, 5, 3));
+    {
+      const sb::Topology& t = w->topo;
+      const int32_t s = t.spring_count - 1;
+      cut_sum = cut_sum * 31 +
+                local_cut(w, t.spring_nodes[size_t(2 * s)], t.spring_nodes[size_t(2 * s + 1)]);
+    }
+    assert_int_equal(sbt::allocations(), a1);
+    const uint64_t after_cuts = cut_result_hash(w) ^ uint64_t(cut_sum);
+    // (the steps may be refused: in the paper's mode they diverge after this series and are
+    // rolled back, with the material too; the status they return is pinned with the state)
+    const int stepped = int(sb_world_step(w, 30));
+    const uint64_t after_steps = cut_result_hash(w) ^ uint64_t(uint32_t(stepped));
+    std::printf("material %d: %d nodes, %d tets, %d springs; cuts %lld; steps: %d\n", material,
+                w->topo.node_count, w->topo.tet_count, w->topo.spring_count, (long long)cut_sum,
+                int(stepped));
+    std::printf("  expected_series[%d] = {0x%016llxull, 0x%016llxull}\n", material,
+                (unsigned long long)after_cuts, (unsigned long long)after_steps);
+    ok = ok && after_cuts == expected_series[material][0] &&
+         after_steps == expected_series[material][1];
+    sb_world_destroy(w);
+  }
+  // The paper press of test_fracture_cuts_strands with fracture_cuts on.
+  sb_world_def def = sb_default_world_def();
+  def.fracture_cuts = 1;
+  sb_world* w = sbt::paper_world(def);
+  sbt::press_sphere(w, 300);
+  const uint64_t press = cut_result_hash(w);
+  std::printf("fracture_cuts press: %d cut copies, %lld splits\n", w->topo.cut_copies,
+              (long long)w->splits_total);
+  assert_true(w->topo.cut_copies > 0);
+  std::printf("  expected_press = 0x%016llxull\n", (unsigned long long)press);
+  ok = ok && press == expected_press;
+  sb_world_destroy(w);
+  // The blade of test_blade_cuts_block lowered through the block.
+  int32_t made = 0;
+  w = blade_through_block(-0.002, &made);
+  const uint64_t blade = cut_result_hash(w);
+  std::printf("blade: %d new nodes, %d cut copies\n", made, w->topo.cut_copies);
+  assert_true(made > 0);
+  std::printf("  expected_blade = 0x%016llxull\n", (unsigned long long)blade);
+  ok = ok && blade == expected_blade;
+  sb_world_destroy(w);
+  assert_true(ok);
+}
+
 int main() {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_positive_fraction),
@@ -574,6 +733,7 @@ int main() {
       cmocka_unit_test(test_blade_cuts_block),
       cmocka_unit_test(test_cut_sleeping_and_threads),
       cmocka_unit_test(test_massless_node_held),
+      cmocka_unit_test(test_cut_results_pinned),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
