@@ -72,6 +72,157 @@ struct EdgeBefore {
   double rest, rest_made;
 };
 
+// Two nodes, either way round, as one key: an edge, or a face of a node's star by its other two.
+uint64_t node_pair_key(int32_t u, int32_t v) {
+  return (uint64_t(uint32_t(std::min(u, v))) << 32) | uint32_t(std::max(u, v));
+}
+
+// A node's bit in a 32-bit mask of nodes, to rule out most nodes of a small set at once.
+uint32_t node_bit(int32_t n) {
+  return uint32_t(1) << (n & 31);
+}
+
+// The 3 edges at each corner of a tet: {edge (kEdgeCorners), the edge's other corner}.
+constexpr int kCornerEdges[4][3][2] = {{{0, 1}, {1, 2}, {2, 3}},
+                                       {{0, 0}, {3, 2}, {4, 3}},
+                                       {{1, 0}, {3, 1}, {5, 3}},
+                                       {{2, 0}, {4, 1}, {5, 2}}};
+
+// Springs by their ends during one cut. Topology::find_spring walks an end's list, and a cut
+// asks for the same few springs many times (the tets of a local cut share most of their
+// edges). An answer is kept only while its spring still joins the two nodes (a removal moves
+// the last spring into the removed one's slot) and a spring not found is looked for again (it
+// may have been added since), so every answer is find_spring's.
+class SpringFinder {
+ public:
+  SpringFinder(const Topology& topo, int32_t cut) : topo_(topo) {
+    while (size_ < kSize && size_ < 2 * 18 * cut) size_ *= 2;  // 18 edges a cut tet
+    std::fill(key_, key_ + size_, uint64_t(0));  // (0: empty; no spring joins node 0 to itself)
+  }
+  int32_t find(int32_t a, int32_t b) {
+    const uint64_t key = node_pair_key(a, b);
+    uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(size_ - 1);
+    for (; key_[h] != 0; h = (h + 1) & uint32_t(size_ - 1))
+      if (key_[h] == key) {
+        const int32_t s = spring_[h];
+        if (s < 0 || s >= topo_.spring_count ||
+            node_pair_key(topo_.spring_nodes[size_t(2 * s)],
+                          topo_.spring_nodes[size_t(2 * s + 1)]) != key)
+          spring_[h] = topo_.find_spring(a, b);
+        return spring_[h];
+      }
+    const int32_t s = topo_.find_spring(a, b);
+    if (2 * (used_ + 1) <= size_) {  // (full: find_spring alone)
+      ++used_;
+      key_[h] = key;
+      spring_[h] = s;
+    }
+    return s;
+  }
+
+ private:
+  static constexpr int32_t kSize = 1024;
+  const Topology& topo_;
+  int32_t size_ = 64, used_ = 0;
+  uint64_t key_[kSize];
+  int32_t spring_[kSize];
+};
+
+// The corners of a cut tet as it was (copy -1) or of its copy 0 (the positive side's) or 1.
+bool has_version(const CutWork& cw, int32_t slot, int copy) {
+  return copy < 0 || (cw.copies[size_t(slot)] & (1 << copy));
+}
+const int32_t* version_nodes(const CutWork& cw, int32_t slot, int copy) {
+  return copy < 0 ? &cw.orig[size_t(4 * slot)] : &cw.inst[size_t(8 * slot + 4 * copy)];
+}
+
+// A cut of at most this many tets sets its springs' k in one walk of each end's lists (what a
+// local cut is: the few tets of one spring); a larger one spring by spring.
+constexpr int32_t kLocalCutTets = 32;
+
+// Sets every spring of the cut tets as they were and of their copies to the sum of its tets'
+// shares of k (Topology::spring_k_of_tets), as the loop over them spring by spring does, with
+// the same bits: each spring once, summed from the end it was last visited from (the sum runs
+// in that end's corner order), and each end's corner and spring lists walked once for all its
+// springs instead of once a spring. Needs cut <= kLocalCutTets.
+void refresh_springs_k_local(Topology& topo, const CutWork& cw, int32_t cut) {
+  struct Edge {
+    int32_t a, b;  // summed from a's corners
+    double k;
+  };
+  constexpr int32_t kMaxEdges = 18 * kLocalCutTets;  // 6 a tet as it was and a copy
+  constexpr int32_t kTable = 4 * kMaxEdges;          // open addressing, at most 1/4 full
+  Edge edges[kMaxEdges];
+  int32_t table[kTable];
+  int32_t size = 64;
+  while (size < 4 * 18 * cut) size *= 2;
+  std::fill(table, table + size, -1);
+  // The edges, each once with its last visit's orientation: visited last to first.
+  int32_t count = 0;
+  for (int32_t slot = cut - 1; slot >= 0; --slot)
+    for (int copy = 1; copy >= -1; --copy) {
+      if (!has_version(cw, slot, copy)) continue;
+      const int32_t* tn = version_nodes(cw, slot, copy);
+      for (int e = 5; e >= 0; --e) {
+        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+        const uint64_t key = node_pair_key(a, b);
+        uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(size - 1);
+        bool seen = false;
+        for (; table[h] >= 0; h = (h + 1) & uint32_t(size - 1)) {
+          const Edge& o = edges[table[h]];
+          if ((o.a == a && o.b == b) || (o.a == b && o.b == a)) {
+            seen = true;
+            break;
+          }
+        }
+        if (seen) continue;
+        table[h] = count;
+        edges[count++] = Edge{a, b, 0};
+      }
+    }
+  // By their first end, so that each end's lists are walked once.
+  std::sort(edges, edges + count,
+            [](const Edge& l, const Edge& r) { return l.a != r.a ? l.a < r.a : l.b < r.b; });
+  for (int32_t i = 0; i < count;) {
+    const int32_t a = edges[i].a;
+    int32_t j = i;
+    // The group's other ends by their bits (node_bit), to pass over most of a's neighbours at
+    // once: the group's edge of each bit, -1 for none, -2 for more than one.
+    uint32_t b_bits = 0;
+    int32_t by_bit[32];
+    std::fill(by_bit, by_bit + 32, -1);
+    for (; j < count && edges[j].a == a; ++j) {
+      b_bits |= node_bit(edges[j].b);
+      int32_t& slot = by_bit[edges[j].b & 31];
+      slot = slot == -1 ? j : -2;
+    }
+    auto add = [&](int32_t b, int32_t share) {  // (the share read only for an edge wanted)
+      const int32_t q = by_bit[b & 31];
+      if (q >= 0) {
+        if (edges[q].b == b) edges[q].k += topo.tet_edge_k[size_t(share)];
+      } else if (q == -2) {
+        for (int32_t r = i; r < j; ++r)
+          if (edges[r].b == b) edges[r].k += topo.tet_edge_k[size_t(share)];
+      }
+    };
+    // spring_k_of_tets for each: the shares of a's tets holding the edge, in a's corner order
+    for (int32_t c = topo.node_first_corner[size_t(a)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+      const int32_t t = c >> 2;
+      const int32_t* n = &topo.tet_nodes[size_t(4 * t)];
+      if (!((node_bit(n[0]) | node_bit(n[1]) | node_bit(n[2]) | node_bit(n[3])) & b_bits)) continue;
+      for (const auto& ce : kCornerEdges[c & 3]) add(n[ce[1]], 6 * t + ce[0]);
+    }
+    // find_spring for each: the first of a's spring ends whose other end is b
+    for (int32_t e = topo.node_first_end[size_t(a)]; e >= 0; e = topo.end_next[size_t(e)]) {
+      const int32_t other = topo.spring_nodes[size_t(e ^ 1)];
+      if (!(b_bits & node_bit(other))) continue;
+      for (int32_t q = i; q < j; ++q)
+        if (edges[q].b == other) topo.spring_k[size_t(e >> 1)] = edges[q].k;
+    }
+    i = j;
+  }
+}
+
 }  // namespace
 
 double tet_positive_fraction(const double phi[4]) {
@@ -323,6 +474,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // its shares become per tet here: the share a split gives each tet, k over the tets.)
   if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
   const int32_t first_appended = topo.tet_count;  // the second copies follow in slot order
+  SpringFinder springs(topo, cut);
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
     const int32_t* orig = &cw.orig[size_t(4 * slot)];
@@ -331,7 +483,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
       EdgeBefore& eb = edge[e];
       eb.a = orig[kEdgeCorners[e][0]];
       eb.b = orig[kEdgeCorners[e][1]];
-      const int32_t s = topo.find_spring(eb.a, eb.b);
+      const int32_t s = springs.find(eb.a, eb.b);
       if (s < 0) {  // every tet edge has its spring; stay correct anyway
         double d2 = 0;
         for (int d = 0; d < 3; ++d) {
@@ -383,7 +535,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
       const int32_t* tn = &topo.tet_nodes[size_t(4 * (copy == 0 ? t : t2))];
       for (int e = 0; e < 6; ++e) {
         const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-        const int32_t s = topo.find_spring(a, b);
+        const int32_t s = springs.find(a, b);
         if (s >= 0) {
           ++topo.spring_tets[size_t(s)];
         } else {
@@ -393,17 +545,20 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     }
   }
   topo.k_shared = true;  // (the paper's mode: springs no longer all have the one k)
-  for (int32_t slot = 0; slot < cut; ++slot)
-    for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'
-      if (copy >= 0 && !(cw.copies[size_t(slot)] & (1 << copy))) continue;
-      const int32_t* tn =
-          copy < 0 ? &cw.orig[size_t(4 * slot)] : &cw.inst[size_t(8 * slot + 4 * copy)];
-      for (int e = 0; e < 6; ++e) {
-        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-        const int32_t s = topo.find_spring(a, b);
-        if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+  if (cut <= kLocalCutTets) {
+    refresh_springs_k_local(topo, cw, cut);
+  } else {
+    for (int32_t slot = 0; slot < cut; ++slot)
+      for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'
+        if (!has_version(cw, slot, copy)) continue;
+        const int32_t* tn = version_nodes(cw, slot, copy);
+        for (int e = 0; e < 6; ++e) {
+          const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+          const int32_t s = topo.find_spring(a, b);
+          if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+        }
       }
-    }
+  }
 
   // 7. Masses: what each new copy's corners carry moves from the node its tet's corner had to
   // the node the copy's corner has now, summed per pair and shared so that the pair's masses
