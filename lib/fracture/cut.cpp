@@ -88,6 +88,29 @@ constexpr int kCornerEdges[4][3][2] = {{{0, 1}, {1, 2}, {2, 3}},
                                        {{1, 0}, {3, 1}, {5, 3}},
                                        {{2, 0}, {4, 1}, {5, 2}}};
 
+// Fetches the spring-end lists of the cut's nodes, which the cut then walks one node after
+// another looking for springs (SpringFinder, refresh_springs_k_local). A list is a chain of
+// loads, a cache miss each link in a large body; walked side by side here, the nodes' chains
+// wait on their misses together. Reads only.
+void fetch_end_lists(const Topology& topo, const CutWork& cw, int32_t node_count) {
+  constexpr int32_t kLanes = 8;
+  for (int32_t first = 0; first < node_count; first += kLanes) {
+    const int32_t lanes = std::min(kLanes, node_count - first);
+    int32_t end[kLanes];
+    for (int32_t l = 0; l < lanes; ++l)
+      end[l] = topo.node_first_end[size_t(cw.nodes[size_t(first + l)])];
+    for (bool more = true; more;) {
+      more = false;
+      for (int32_t l = 0; l < lanes; ++l)
+        if (end[l] >= 0) {
+          __builtin_prefetch(&topo.spring_nodes[size_t(end[l] ^ 1)]);
+          end[l] = topo.end_next[size_t(end[l])];
+          more = true;
+        }
+    }
+  }
+}
+
 // Springs by their ends during one cut. Topology::find_spring walks an end's list, and a cut
 // asks for the same few springs many times (the tets of a local cut share most of their
 // edges). An answer is kept only while its spring still joins the two nodes (a removal moves
@@ -330,6 +353,12 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     for (int32_t g = point; g >= 0; g = cw.twin_next[size_t(g)])
       for (int32_t c = topo.node_first_corner[size_t(g)]; c >= 0; c = topo.corner_next[size_t(c)]) {
         const int32_t t = c >> 2, slot = cw.tet_slot[size_t(t)];
+        // (fetched on the way, while this walk waits on the list's next link: the tet's corners,
+        // which the search reads next, and what the node's coefficients are refreshed from at
+        // the end in the paper's mode; in a large body each is a cache miss)
+        __builtin_prefetch(&topo.tet_nodes[size_t(4 * t)]);
+        __builtin_prefetch(&topo.corner_mass[size_t(c)]);
+        __builtin_prefetch(&topo.tet_fraction[size_t(t)]);
         const int8_t k = int8_t(c & 3);
         const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
         if (slot >= 0) {
@@ -474,6 +503,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // its shares become per tet here: the share a split gives each tet, k over the tets.)
   if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
   const int32_t first_appended = topo.tet_count;  // the second copies follow in slot order
+  fetch_end_lists(topo, cw, node_count);
   SpringFinder springs(topo, cut);
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
