@@ -37,6 +37,7 @@ void crossing(const double phi[4], int i, int j, double out[4]) {
 // One tet (or one of the new copies of a cut tet) around a material point during the search
 // for which of them share a node there.
 enum ItemKind : int8_t { kWhole, kEarlierCopy, kNewCopy };
+constexpr int8_t kNotKnown = -1;
 struct StarItem {
   int32_t tet;
   int32_t ref;  // the node its corner at the point uses now (a new copy: its tet's)
@@ -45,8 +46,9 @@ struct StarItem {
                 // the plane its material lies on; whole: 0
   int8_t corner;
   bool material_at_point;
-  bool crossing;   // whole: the plane crosses it (a tet the cut does not take, ahead of its front)
-  int32_t parent;  // union-find
+  int8_t crossing;  // whole: the plane crosses it (a tet the cut does not take, ahead of its
+                    // front); kNotKnown until a new copy's join asks
+  int32_t parent;   // union-find
 };
 struct StarFace {
   uint64_t key;  // the face's two other corners' points
@@ -344,6 +346,18 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // leaves the world as it was.
   StarItem items[kCutMaxStar];
   StarFace faces[3 * kCutMaxStar];
+  int32_t face_next[3 * kCutMaxStar];  // the next face on the same two points, or -1
+  int32_t key_last[4 * kCutMaxStar];   // by a key's hash: its last face so far, or -1
+  // Whether the plane crosses a whole tet, found when first asked (most are never asked).
+  auto whole_crossed = [&](StarItem& it) {
+    if (it.crossing == kNotKnown) {
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * it.tet)];
+      bool pos = false, neg = false;
+      for (int q = 0; q < 4; ++q) (phi_of(tn[q]) >= 0 ? pos : neg) = true;
+      it.crossing = pos && neg;
+    }
+    return it.crossing != 0;
+  };
   int32_t added = 0;
   for (int32_t i = 0; i < node_count; ++i) {
     const int32_t point = cw.origin[size_t(cw.nodes[size_t(i)])];
@@ -382,9 +396,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
           const int8_t side = nm > 0 && mean / nm >= 0 ? 1 : 2;
           items[m] = StarItem{t, g, kEarlierCopy, side, k, phi[k] >= 0, false, m};
         } else {
-          bool pos = false, neg = false;
-          for (int q = 0; q < 4; ++q) (phi_of(tn[q]) >= 0 ? pos : neg) = true;
-          items[m] = StarItem{t, g, kWhole, 0, k, true, pos && neg, m};
+          items[m] = StarItem{t, g, kWhole, 0, k, true, kNotKnown, m};
         }
         ++m;
       }
@@ -413,38 +425,46 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
                                std::min(u, v), std::max(u, v), material};
       }
     }
-    std::sort(faces, faces + nf, [](const StarFace& l, const StarFace& r) {
-      return l.key != r.key ? l.key < r.key : l.item < r.item;
-    });
-    for (int32_t a = 0; a < nf;) {
-      int32_t b = a;
-      while (b < nf && faces[b].key == faces[a].key) ++b;
-      for (int32_t p = a; p < b; ++p)
-        for (int32_t q = p + 1; q < b; ++q) {
-          const StarFace &fp = faces[p], &fq = faces[q];
-          const StarItem &ip = items[fp.item], &iq = items[fq.item];
-          if (ip.tet == iq.tet) continue;
-          // (the same face as the tets have it now, not only the same points: an earlier
-          // cut may have parted them there)
-          const bool same_face = ip.ref == iq.ref && fp.u == fq.u && fp.v == fq.v;
-          const bool both = fp.material && fq.material;
-          bool joined;
-          if (ip.kind != kNewCopy && iq.kind != kNewCopy) {  // as they are joined now
-            joined = same_face;
-          } else if (ip.kind == kNewCopy && iq.kind == kNewCopy) {
-            joined = same_face && both && ip.side == iq.side;
-          } else {
-            const StarItem& fresh = ip.kind == kNewCopy ? ip : iq;
-            const StarItem& old = ip.kind == kNewCopy ? iq : ip;
-            // an earlier copy by the points alone: its face has the virtual nodes the new
-            // copy's tet does not have yet (a blade's cut a step earlier, beside it)
-            joined =
-                both && (old.kind == kWhole ? same_face && !old.crossing : old.side == fresh.side);
-          }
-          if (joined) join(items, fp.item, fq.item);
-        }
-      a = b;
+    // Faces on the same two points, and only they, are compared, pair by pair: each face is
+    // linked to the next with its key (a small open-addressing table finds a key's last face).
+    // Which faces join does not depend on the order they are compared in, nor do the pieces
+    // (a root is always its piece's lowest item).
+    int32_t table_size = 64;
+    while (table_size < 2 * nf) table_size *= 2;
+    std::fill(key_last, key_last + table_size, -1);
+    for (int32_t f = 0; f < nf; ++f) {
+      face_next[f] = -1;
+      const uint64_t key = faces[f].key;
+      uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(table_size - 1);
+      while (key_last[h] >= 0 && faces[key_last[h]].key != key)
+        h = (h + 1) & uint32_t(table_size - 1);
+      if (key_last[h] >= 0) face_next[key_last[h]] = f;
+      key_last[h] = f;
     }
+    for (int32_t p = 0; p < nf; ++p)
+      for (int32_t q = face_next[p]; q >= 0; q = face_next[q]) {
+        const StarFace &fp = faces[p], &fq = faces[q];
+        StarItem &ip = items[fp.item], &iq = items[fq.item];
+        if (ip.tet == iq.tet) continue;
+        // (the same face as the tets have it now, not only the same points: an earlier
+        // cut may have parted them there)
+        const bool same_face = ip.ref == iq.ref && fp.u == fq.u && fp.v == fq.v;
+        const bool both = fp.material && fq.material;
+        bool joined;
+        if (ip.kind != kNewCopy && iq.kind != kNewCopy) {  // as they are joined now
+          joined = same_face;
+        } else if (ip.kind == kNewCopy && iq.kind == kNewCopy) {
+          joined = same_face && both && ip.side == iq.side;
+        } else {
+          const StarItem& fresh = ip.kind == kNewCopy ? ip : iq;
+          StarItem& old = ip.kind == kNewCopy ? iq : ip;
+          // an earlier copy by the points alone: its face has the virtual nodes the new
+          // copy's tet does not have yet (a blade's cut a step earlier, beside it)
+          joined = both &&
+                   (old.kind == kWhole ? same_face && !whole_crossed(old) : old.side == fresh.side);
+        }
+        if (joined) join(items, fp.item, fq.item);
+      }
     // Each piece's node: of a tet with material at the point, else of a tet that was there,
     // else a new one (numbered in the order of the pieces' first items: a root is its piece's
     // lowest item).
