@@ -57,6 +57,7 @@ struct StarFace {
   bool material;
 };
 
+// (a link only ever points to a lower item, so a root is its piece's lowest)
 int32_t find_root(StarItem* items, int32_t i) {
   while (items[i].parent != i) {
     items[i].parent = items[items[i].parent].parent;
@@ -468,15 +469,19 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     // Each piece's node: of a tet with material at the point, else of a tet that was there,
     // else a new one (numbered in the order of the pieces' first items: a root is its piece's
     // lowest item).
+    // (every link points to a lower item, so one pass in order sets each item's to its root)
     int32_t piece_node[kCutMaxStar], piece_had[kCutMaxStar];
-    for (int32_t j = 0; j < m; ++j) piece_node[j] = piece_had[j] = -1;
     for (int32_t j = 0; j < m; ++j) {
-      const int32_t root = find_root(items, j);
+      items[j].parent = items[items[j].parent].parent;
+      piece_node[j] = piece_had[j] = -1;
+    }
+    for (int32_t j = 0; j < m; ++j) {
+      const int32_t root = items[j].parent;
       if (items[j].material_at_point && piece_node[root] < 0) piece_node[root] = items[j].ref;
       if (items[j].kind != kNewCopy && piece_had[root] < 0) piece_had[root] = items[j].ref;
     }
     for (int32_t j = 0; j < m; ++j) {
-      const int32_t root = find_root(items, j);
+      const int32_t root = items[j].parent;
       if (root == j && piece_node[j] < 0) {
         if (piece_had[j] >= 0) {
           piece_node[j] = piece_had[j];
