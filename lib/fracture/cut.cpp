@@ -348,7 +348,11 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   StarItem items[kCutMaxStar];
   StarFace faces[3 * kCutMaxStar];
   int32_t face_next[3 * kCutMaxStar];  // the next face on the same two points, or -1
-  int32_t key_last[4 * kCutMaxStar];   // by a key's hash: its last face so far, or -1
+  // By a key's hash: its last face so far, or -1; at most half full (a star has at most
+  // 3 kCutMaxStar faces).
+  constexpr int32_t kFaceTable = 4096;
+  static_assert(kFaceTable >= 2 * 3 * kCutMaxStar, "the face table must stay half empty");
+  int32_t key_last[kFaceTable];
   // Whether the plane crosses a whole tet, found when first asked (most are never asked).
   auto whole_crossed = [&](StarItem& it) {
     if (it.crossing == kNotKnown) {

@@ -720,6 +720,49 @@ static void test_cut_results_pinned(void**) {
   assert_true(ok);
 }
 
+// A node in hundreds of tets: a fan of `ring` wedges around the axis through the node, above and
+// below it, the upper ones cut by the plane across their shared edge's middle. With 150 a side
+// the node's star holds 450 tets and copies (its faces fill most of the search's table); the
+// cut keeps mass exactly and its result is pinned to the last bit. With 260 a side the star is
+// more than a cut can sort and the cut is refused, the world unchanged.
+static void test_cut_large_star(void**) {
+  const uint64_t expected = 0x7b9fd68a2241af48ull;  // (the same before the star search's rework)
+  for (int ring : {150, 260}) {
+    std::vector<double> x = {0, 0, 0, 0, 0, 0.01, 0, 0, -0.01};  // centre, top, bottom
+    std::vector<int32_t> tets;
+    for (int i = 0; i < ring; ++i) {
+      const double a = 2 * M_PI * i / ring;
+      x.insert(x.end(), {0.01 * std::cos(a), 0.01 * std::sin(a), 0});
+    }
+    for (int i = 0; i < ring; ++i) {
+      const int32_t p = 3 + i, q = 3 + (i + 1) % ring;
+      tets.insert(tets.end(), {0, p, q, 1});
+      tets.insert(tets.end(), {0, q, p, 2});
+    }
+    sb_world_def def = sb_default_world_def();
+    def.gravity[2] = 0;
+    sb_world* w = nullptr;
+    SB_CHECK(sb_world_create(&def, &w));
+    SB_CHECK(sb_world_add_mesh(w, x.data(), int32_t(x.size() / 3), tets.data(),
+                               int32_t(tets.size() / 4)));
+    const Snapshot before = snapshot(w);
+    const uint64_t h0 = sbt::hash(w);
+    const int32_t cut = local_cut(w, 0, 1);
+    if (ring == 260) {
+      assert_int_equal(cut, sb::kCutStarTooLarge);
+      assert_true(sbt::hash(w) == h0);
+    } else {
+      assert_int_equal(cut, ring);
+      check_mass_shared_exactly(w, before);
+      const uint64_t h = cut_result_hash(w);
+      std::printf("large star: %d nodes, %d tets; expected = 0x%016llxull\n", w->topo.node_count,
+                  w->topo.tet_count, (unsigned long long)h);
+      assert_true(h == expected);
+    }
+    sb_world_destroy(w);
+  }
+}
+
 int main() {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_positive_fraction),
@@ -734,6 +777,7 @@ int main() {
       cmocka_unit_test(test_cut_sleeping_and_threads),
       cmocka_unit_test(test_massless_node_held),
       cmocka_unit_test(test_cut_results_pinned),
+      cmocka_unit_test(test_cut_large_star),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
