@@ -37,6 +37,7 @@ void crossing(const double phi[4], int i, int j, double out[4]) {
 // One tet (or one of the new copies of a cut tet) around a material point during the search
 // for which of them share a node there.
 enum ItemKind : int8_t { kWhole, kEarlierCopy, kNewCopy };
+constexpr int8_t kNotKnown = -1;
 struct StarItem {
   int32_t tet;
   int32_t ref;  // the node its corner at the point uses now (a new copy: its tet's)
@@ -45,8 +46,9 @@ struct StarItem {
                 // the plane its material lies on; whole: 0
   int8_t corner;
   bool material_at_point;
-  bool crossing;   // whole: the plane crosses it (a tet the cut does not take, ahead of its front)
-  int32_t parent;  // union-find
+  int8_t crossing;  // whole: the plane crosses it (a tet the cut does not take, ahead of its
+                    // front); kNotKnown until a new copy's join asks
+  int32_t parent;   // union-find
 };
 struct StarFace {
   uint64_t key;  // the face's two other corners' points
@@ -55,6 +57,7 @@ struct StarFace {
   bool material;
 };
 
+// (a link only ever points to a lower item, so a root is its piece's lowest)
 int32_t find_root(StarItem* items, int32_t i) {
   while (items[i].parent != i) {
     items[i].parent = items[items[i].parent].parent;
@@ -71,6 +74,180 @@ struct EdgeBefore {
   int32_t a, b;
   double rest, rest_made;
 };
+
+// Two nodes, either way round, as one key: an edge, or a face of a node's star by its other two.
+uint64_t node_pair_key(int32_t u, int32_t v) {
+  return (uint64_t(uint32_t(std::min(u, v))) << 32) | uint32_t(std::max(u, v));
+}
+
+// A node's bit in a 32-bit mask of nodes, to rule out most nodes of a small set at once.
+uint32_t node_bit(int32_t n) {
+  return uint32_t(1) << (n & 31);
+}
+
+// The 3 edges at each corner of a tet: {edge (kEdgeCorners), the edge's other corner}.
+constexpr int kCornerEdges[4][3][2] = {{{0, 1}, {1, 2}, {2, 3}},
+                                       {{0, 0}, {3, 2}, {4, 3}},
+                                       {{1, 0}, {3, 1}, {5, 3}},
+                                       {{2, 0}, {4, 1}, {5, 2}}};
+
+// Fetches the spring-end lists of the cut's nodes, which the cut then walks one node after
+// another looking for springs (SpringFinder, refresh_springs_k_local). A list is a chain of
+// loads, a cache miss each link in a large body; walked side by side here, the nodes' chains
+// wait on their misses together. Reads only.
+void fetch_end_lists(const Topology& topo, const CutWork& cw, int32_t node_count) {
+  constexpr int32_t kLanes = 8;
+  for (int32_t first = 0; first < node_count; first += kLanes) {
+    const int32_t lanes = std::min(kLanes, node_count - first);
+    int32_t end[kLanes];
+    for (int32_t l = 0; l < lanes; ++l)
+      end[l] = topo.node_first_end[size_t(cw.nodes[size_t(first + l)])];
+    for (bool more = true; more;) {
+      more = false;
+      for (int32_t l = 0; l < lanes; ++l)
+        if (end[l] >= 0) {
+          __builtin_prefetch(&topo.spring_nodes[size_t(end[l] ^ 1)]);
+          end[l] = topo.end_next[size_t(end[l])];
+          more = true;
+        }
+    }
+  }
+}
+
+// Springs by their ends during one cut. Topology::find_spring walks an end's list, and a cut
+// asks for the same few springs many times (the tets of a local cut share most of their
+// edges). An answer is kept only while its spring still joins the two nodes (a removal moves
+// the last spring into the removed one's slot) and a spring not found is looked for again (it
+// may have been added since), so every answer is find_spring's.
+class SpringFinder {
+ public:
+  SpringFinder(const Topology& topo, int32_t cut) : topo_(topo) {
+    while (size_ < kSize && size_ < 2 * 18 * cut) size_ *= 2;  // 18 edges a cut tet
+    std::fill(key_, key_ + size_, uint64_t(0));  // (0: empty; no spring joins node 0 to itself)
+  }
+  int32_t find(int32_t a, int32_t b) {
+    const uint64_t key = node_pair_key(a, b);
+    uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(size_ - 1);
+    for (; key_[h] != 0; h = (h + 1) & uint32_t(size_ - 1))
+      if (key_[h] == key) {
+        const int32_t s = spring_[h];
+        if (s < 0 || s >= topo_.spring_count ||
+            node_pair_key(topo_.spring_nodes[size_t(2 * s)],
+                          topo_.spring_nodes[size_t(2 * s + 1)]) != key)
+          spring_[h] = topo_.find_spring(a, b);
+        return spring_[h];
+      }
+    const int32_t s = topo_.find_spring(a, b);
+    if (2 * (used_ + 1) <= size_) {  // (full: find_spring alone)
+      ++used_;
+      key_[h] = key;
+      spring_[h] = s;
+    }
+    return s;
+  }
+
+ private:
+  static constexpr int32_t kSize = 1024;
+  const Topology& topo_;
+  int32_t size_ = 64, used_ = 0;
+  uint64_t key_[kSize];
+  int32_t spring_[kSize];
+};
+
+// The corners of a cut tet as it was (copy -1) or of its copy 0 (the positive side's) or 1.
+bool has_version(const CutWork& cw, int32_t slot, int copy) {
+  return copy < 0 || (cw.copies[size_t(slot)] & (1 << copy));
+}
+const int32_t* version_nodes(const CutWork& cw, int32_t slot, int copy) {
+  return copy < 0 ? &cw.orig[size_t(4 * slot)] : &cw.inst[size_t(8 * slot + 4 * copy)];
+}
+
+// A cut of at most this many tets sets its springs' k in one walk of each end's lists (what a
+// local cut is: the few tets of one spring); a larger one spring by spring.
+constexpr int32_t kLocalCutTets = 32;
+
+// Sets every spring of the cut tets as they were and of their copies to the sum of its tets'
+// shares of k (Topology::spring_k_of_tets), as the loop over them spring by spring does, with
+// the same bits: each spring once, summed from the end it was last visited from (the sum runs
+// in that end's corner order), and each end's corner and spring lists walked once for all its
+// springs instead of once a spring. Needs cut <= kLocalCutTets.
+void refresh_springs_k_local(Topology& topo, const CutWork& cw, int32_t cut) {
+  struct Edge {
+    int32_t a, b;  // summed from a's corners
+    double k;
+  };
+  constexpr int32_t kMaxEdges = 18 * kLocalCutTets;  // 6 a tet as it was and a copy
+  constexpr int32_t kTable = 4 * kMaxEdges;          // open addressing, at most 1/4 full
+  Edge edges[kMaxEdges];
+  int32_t table[kTable];
+  int32_t size = 64;
+  while (size < 4 * 18 * cut) size *= 2;
+  std::fill(table, table + size, -1);
+  // The edges, each once with its last visit's orientation: visited last to first.
+  int32_t count = 0;
+  for (int32_t slot = cut - 1; slot >= 0; --slot)
+    for (int copy = 1; copy >= -1; --copy) {
+      if (!has_version(cw, slot, copy)) continue;
+      const int32_t* tn = version_nodes(cw, slot, copy);
+      for (int e = 5; e >= 0; --e) {
+        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+        const uint64_t key = node_pair_key(a, b);
+        uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(size - 1);
+        bool seen = false;
+        for (; table[h] >= 0; h = (h + 1) & uint32_t(size - 1)) {
+          const Edge& o = edges[table[h]];
+          if ((o.a == a && o.b == b) || (o.a == b && o.b == a)) {
+            seen = true;
+            break;
+          }
+        }
+        if (seen) continue;
+        table[h] = count;
+        edges[count++] = Edge{a, b, 0};
+      }
+    }
+  // By their first end, so that each end's lists are walked once.
+  std::sort(edges, edges + count,
+            [](const Edge& l, const Edge& r) { return l.a != r.a ? l.a < r.a : l.b < r.b; });
+  for (int32_t i = 0; i < count;) {
+    const int32_t a = edges[i].a;
+    int32_t j = i;
+    // The group's other ends by their bits (node_bit), to pass over most of a's neighbours at
+    // once: the group's edge of each bit, -1 for none, -2 for more than one.
+    uint32_t b_bits = 0;
+    int32_t by_bit[32];
+    std::fill(by_bit, by_bit + 32, -1);
+    for (; j < count && edges[j].a == a; ++j) {
+      b_bits |= node_bit(edges[j].b);
+      int32_t& slot = by_bit[edges[j].b & 31];
+      slot = slot == -1 ? j : -2;
+    }
+    auto add = [&](int32_t b, int32_t share) {  // (the share read only for an edge wanted)
+      const int32_t q = by_bit[b & 31];
+      if (q >= 0) {
+        if (edges[q].b == b) edges[q].k += topo.tet_edge_k[size_t(share)];
+      } else if (q == -2) {
+        for (int32_t r = i; r < j; ++r)
+          if (edges[r].b == b) edges[r].k += topo.tet_edge_k[size_t(share)];
+      }
+    };
+    // spring_k_of_tets for each: the shares of a's tets holding the edge, in a's corner order
+    for (int32_t c = topo.node_first_corner[size_t(a)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+      const int32_t t = c >> 2;
+      const int32_t* n = &topo.tet_nodes[size_t(4 * t)];
+      if (!((node_bit(n[0]) | node_bit(n[1]) | node_bit(n[2]) | node_bit(n[3])) & b_bits)) continue;
+      for (const auto& ce : kCornerEdges[c & 3]) add(n[ce[1]], 6 * t + ce[0]);
+    }
+    // find_spring for each: the first of a's spring ends whose other end is b
+    for (int32_t e = topo.node_first_end[size_t(a)]; e >= 0; e = topo.end_next[size_t(e)]) {
+      const int32_t other = topo.spring_nodes[size_t(e ^ 1)];
+      if (!(b_bits & node_bit(other))) continue;
+      for (int32_t q = i; q < j; ++q)
+        if (edges[q].b == other) topo.spring_k[size_t(e >> 1)] = edges[q].k;
+    }
+    i = j;
+  }
+}
 
 }  // namespace
 
@@ -170,6 +347,22 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // leaves the world as it was.
   StarItem items[kCutMaxStar];
   StarFace faces[3 * kCutMaxStar];
+  int32_t face_next[3 * kCutMaxStar];  // the next face on the same two points, or -1
+  // By a key's hash: its last face so far, or -1; at most half full (a star has at most
+  // 3 kCutMaxStar faces).
+  constexpr int32_t kFaceTable = 4096;
+  static_assert(kFaceTable >= 2 * 3 * kCutMaxStar, "the face table must stay half empty");
+  int32_t key_last[kFaceTable];
+  // Whether the plane crosses a whole tet, found when first asked (most are never asked).
+  auto whole_crossed = [&](StarItem& it) {
+    if (it.crossing == kNotKnown) {
+      const int32_t* tn = &topo.tet_nodes[size_t(4 * it.tet)];
+      bool pos = false, neg = false;
+      for (int q = 0; q < 4; ++q) (phi_of(tn[q]) >= 0 ? pos : neg) = true;
+      it.crossing = pos && neg;
+    }
+    return it.crossing != 0;
+  };
   int32_t added = 0;
   for (int32_t i = 0; i < node_count; ++i) {
     const int32_t point = cw.origin[size_t(cw.nodes[size_t(i)])];
@@ -179,6 +372,12 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     for (int32_t g = point; g >= 0; g = cw.twin_next[size_t(g)])
       for (int32_t c = topo.node_first_corner[size_t(g)]; c >= 0; c = topo.corner_next[size_t(c)]) {
         const int32_t t = c >> 2, slot = cw.tet_slot[size_t(t)];
+        // (fetched on the way, while this walk waits on the list's next link: the tet's corners,
+        // which the search reads next, and what the node's coefficients are refreshed from at
+        // the end in the paper's mode; in a large body each is a cache miss)
+        __builtin_prefetch(&topo.tet_nodes[size_t(4 * t)]);
+        __builtin_prefetch(&topo.corner_mass[size_t(c)]);
+        __builtin_prefetch(&topo.tet_fraction[size_t(t)]);
         const int8_t k = int8_t(c & 3);
         const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
         if (slot >= 0) {
@@ -202,9 +401,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
           const int8_t side = nm > 0 && mean / nm >= 0 ? 1 : 2;
           items[m] = StarItem{t, g, kEarlierCopy, side, k, phi[k] >= 0, false, m};
         } else {
-          bool pos = false, neg = false;
-          for (int q = 0; q < 4; ++q) (phi_of(tn[q]) >= 0 ? pos : neg) = true;
-          items[m] = StarItem{t, g, kWhole, 0, k, true, pos && neg, m};
+          items[m] = StarItem{t, g, kWhole, 0, k, true, kNotKnown, m};
         }
         ++m;
       }
@@ -233,50 +430,62 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
                                std::min(u, v), std::max(u, v), material};
       }
     }
-    std::sort(faces, faces + nf, [](const StarFace& l, const StarFace& r) {
-      return l.key != r.key ? l.key < r.key : l.item < r.item;
-    });
-    for (int32_t a = 0; a < nf;) {
-      int32_t b = a;
-      while (b < nf && faces[b].key == faces[a].key) ++b;
-      for (int32_t p = a; p < b; ++p)
-        for (int32_t q = p + 1; q < b; ++q) {
-          const StarFace &fp = faces[p], &fq = faces[q];
-          const StarItem &ip = items[fp.item], &iq = items[fq.item];
-          if (ip.tet == iq.tet) continue;
-          // (the same face as the tets have it now, not only the same points: an earlier
-          // cut may have parted them there)
-          const bool same_face = ip.ref == iq.ref && fp.u == fq.u && fp.v == fq.v;
-          const bool both = fp.material && fq.material;
-          bool joined;
-          if (ip.kind != kNewCopy && iq.kind != kNewCopy) {  // as they are joined now
-            joined = same_face;
-          } else if (ip.kind == kNewCopy && iq.kind == kNewCopy) {
-            joined = same_face && both && ip.side == iq.side;
-          } else {
-            const StarItem& fresh = ip.kind == kNewCopy ? ip : iq;
-            const StarItem& old = ip.kind == kNewCopy ? iq : ip;
-            // an earlier copy by the points alone: its face has the virtual nodes the new
-            // copy's tet does not have yet (a blade's cut a step earlier, beside it)
-            joined =
-                both && (old.kind == kWhole ? same_face && !old.crossing : old.side == fresh.side);
-          }
-          if (joined) join(items, fp.item, fq.item);
-        }
-      a = b;
+    // Faces on the same two points, and only they, are compared, pair by pair: each face is
+    // linked to the next with its key (a small open-addressing table finds a key's last face).
+    // Which faces join does not depend on the order they are compared in, nor do the pieces
+    // (a root is always its piece's lowest item).
+    int32_t table_size = 64;
+    while (table_size < 2 * nf) table_size *= 2;
+    std::fill(key_last, key_last + table_size, -1);
+    for (int32_t f = 0; f < nf; ++f) {
+      face_next[f] = -1;
+      const uint64_t key = faces[f].key;
+      uint32_t h = uint32_t((key * 0x9E3779B97F4A7C15ull) >> 40) & uint32_t(table_size - 1);
+      while (key_last[h] >= 0 && faces[key_last[h]].key != key)
+        h = (h + 1) & uint32_t(table_size - 1);
+      if (key_last[h] >= 0) face_next[key_last[h]] = f;
+      key_last[h] = f;
     }
+    for (int32_t p = 0; p < nf; ++p)
+      for (int32_t q = face_next[p]; q >= 0; q = face_next[q]) {
+        const StarFace &fp = faces[p], &fq = faces[q];
+        StarItem &ip = items[fp.item], &iq = items[fq.item];
+        if (ip.tet == iq.tet) continue;
+        // (the same face as the tets have it now, not only the same points: an earlier
+        // cut may have parted them there)
+        const bool same_face = ip.ref == iq.ref && fp.u == fq.u && fp.v == fq.v;
+        const bool both = fp.material && fq.material;
+        bool joined;
+        if (ip.kind != kNewCopy && iq.kind != kNewCopy) {  // as they are joined now
+          joined = same_face;
+        } else if (ip.kind == kNewCopy && iq.kind == kNewCopy) {
+          joined = same_face && both && ip.side == iq.side;
+        } else {
+          const StarItem& fresh = ip.kind == kNewCopy ? ip : iq;
+          StarItem& old = ip.kind == kNewCopy ? iq : ip;
+          // an earlier copy by the points alone: its face has the virtual nodes the new
+          // copy's tet does not have yet (a blade's cut a step earlier, beside it)
+          joined = both &&
+                   (old.kind == kWhole ? same_face && !whole_crossed(old) : old.side == fresh.side);
+        }
+        if (joined) join(items, fp.item, fq.item);
+      }
     // Each piece's node: of a tet with material at the point, else of a tet that was there,
     // else a new one (numbered in the order of the pieces' first items: a root is its piece's
     // lowest item).
+    // (every link points to a lower item, so one pass in order sets each item's to its root)
     int32_t piece_node[kCutMaxStar], piece_had[kCutMaxStar];
-    for (int32_t j = 0; j < m; ++j) piece_node[j] = piece_had[j] = -1;
     for (int32_t j = 0; j < m; ++j) {
-      const int32_t root = find_root(items, j);
+      items[j].parent = items[items[j].parent].parent;
+      piece_node[j] = piece_had[j] = -1;
+    }
+    for (int32_t j = 0; j < m; ++j) {
+      const int32_t root = items[j].parent;
       if (items[j].material_at_point && piece_node[root] < 0) piece_node[root] = items[j].ref;
       if (items[j].kind != kNewCopy && piece_had[root] < 0) piece_had[root] = items[j].ref;
     }
     for (int32_t j = 0; j < m; ++j) {
-      const int32_t root = find_root(items, j);
+      const int32_t root = items[j].parent;
       if (root == j && piece_node[j] < 0) {
         if (piece_had[j] >= 0) {
           piece_node[j] = piece_had[j];
@@ -323,6 +532,8 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // its shares become per tet here: the share a split gives each tet, k over the tets.)
   if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
   const int32_t first_appended = topo.tet_count;  // the second copies follow in slot order
+  fetch_end_lists(topo, cw, node_count);
+  SpringFinder springs(topo, cut);
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
     const int32_t* orig = &cw.orig[size_t(4 * slot)];
@@ -331,7 +542,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
       EdgeBefore& eb = edge[e];
       eb.a = orig[kEdgeCorners[e][0]];
       eb.b = orig[kEdgeCorners[e][1]];
-      const int32_t s = topo.find_spring(eb.a, eb.b);
+      const int32_t s = springs.find(eb.a, eb.b);
       if (s < 0) {  // every tet edge has its spring; stay correct anyway
         double d2 = 0;
         for (int d = 0; d < 3; ++d) {
@@ -383,7 +594,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
       const int32_t* tn = &topo.tet_nodes[size_t(4 * (copy == 0 ? t : t2))];
       for (int e = 0; e < 6; ++e) {
         const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-        const int32_t s = topo.find_spring(a, b);
+        const int32_t s = springs.find(a, b);
         if (s >= 0) {
           ++topo.spring_tets[size_t(s)];
         } else {
@@ -393,17 +604,20 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     }
   }
   topo.k_shared = true;  // (the paper's mode: springs no longer all have the one k)
-  for (int32_t slot = 0; slot < cut; ++slot)
-    for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'
-      if (copy >= 0 && !(cw.copies[size_t(slot)] & (1 << copy))) continue;
-      const int32_t* tn =
-          copy < 0 ? &cw.orig[size_t(4 * slot)] : &cw.inst[size_t(8 * slot + 4 * copy)];
-      for (int e = 0; e < 6; ++e) {
-        const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
-        const int32_t s = topo.find_spring(a, b);
-        if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+  if (cut <= kLocalCutTets) {
+    refresh_springs_k_local(topo, cw, cut);
+  } else {
+    for (int32_t slot = 0; slot < cut; ++slot)
+      for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'
+        if (!has_version(cw, slot, copy)) continue;
+        const int32_t* tn = version_nodes(cw, slot, copy);
+        for (int e = 0; e < 6; ++e) {
+          const int32_t a = tn[kEdgeCorners[e][0]], b = tn[kEdgeCorners[e][1]];
+          const int32_t s = topo.find_spring(a, b);
+          if (s >= 0) topo.spring_k[size_t(s)] = topo.spring_k_of_tets(a, b);
+        }
       }
-    }
+  }
 
   // 7. Masses: what each new copy's corners carry moves from the node its tet's corner had to
   // the node the copy's corner has now, summed per pair and shared so that the pair's masses
