@@ -9,6 +9,7 @@
 #include <unistd.h>  // sysconf: the machine's memory
 #endif
 
+#include "fracture/cut.hpp"
 #include "mesh/mesh_data.hpp"
 #include "physics/integrators.hpp"
 #include "state/nodes.hpp"
@@ -175,6 +176,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     // Allocate first: if anything throws here, the counts are untouched and the world is as it was.
     topo.reserve(node_cap, tet_cap, spring_cap);
     w->cut_work.reserve(node_cap, tet_cap);
+    w->cut_work.scratch.resize(cut_scratch_words());
     const size_t n3 = size_t(3) * size_t(node_cap);
     for (auto* a : {&w->x[0], &w->x[1], &w->v[0], &w->v[1], &w->f, &w->rest}) a->resize(n3, 0.0);
     w->mass.resize(size_t(node_cap), 0.0);

@@ -121,7 +121,9 @@ void fetch_end_lists(const Topology& topo, const CutWork& cw, int32_t node_count
 // may have been added since), so every answer is find_spring's.
 class SpringFinder {
  public:
-  SpringFinder(const Topology& topo, int32_t cut) : topo_(topo) {
+  static constexpr int32_t kSize = 1024;
+  SpringFinder(const Topology& topo, int32_t cut, uint64_t* keys, int32_t* springs)
+      : topo_(topo), key_(keys), spring_(springs) {
     while (size_ < kSize && size_ < 2 * 18 * cut) size_ *= 2;  // 18 edges a cut tet
     std::fill(key_, key_ + size_, uint64_t(0));  // (0: empty; no spring joins node 0 to itself)
   }
@@ -147,11 +149,10 @@ class SpringFinder {
   }
 
  private:
-  static constexpr int32_t kSize = 1024;
   const Topology& topo_;
+  uint64_t* key_;    // (kSize, in CutScratch)
+  int32_t* spring_;  // (kSize)
   int32_t size_ = 64, used_ = 0;
-  uint64_t key_[kSize];
-  int32_t spring_[kSize];
 };
 
 // The corners of a cut tet as it was (copy -1) or of its copy 0 (the positive side's) or 1.
@@ -171,17 +172,20 @@ constexpr int32_t kLocalCutTets = 32;
 // the same bits: each spring once, summed from the end it was last visited from (the sum runs
 // in that end's corner order), and each end's corner and spring lists walked once for all its
 // springs instead of once a spring. Needs cut <= kLocalCutTets.
-void refresh_springs_k_local(Topology& topo, const CutWork& cw, int32_t cut) {
-  struct Edge {
-    int32_t a, b;  // summed from a's corners
-    double k;
-  };
-  constexpr int32_t kMaxEdges = 18 * kLocalCutTets;  // 6 a tet as it was and a copy
-  constexpr int32_t kTable = 4 * kMaxEdges;          // open addressing, at most 1/4 full
-  Edge edges[kMaxEdges];
-  int32_t table[kTable];
-  int32_t size = 64;
-  while (size < 4 * 18 * cut) size *= 2;
+struct LocalEdge {
+  int32_t a, b;  // summed from a's corners
+  double k;
+};
+constexpr int32_t kMaxLocalEdges = 18 * kLocalCutTets;  // 6 a tet as it was and a copy
+constexpr int32_t kLocalEdgeTable = 4096;  // open addressing, a power of two, <= 1/4 full
+static_assert(kLocalEdgeTable >= 4 * kMaxLocalEdges, "the table must hold a local cut's edges");
+
+void refresh_springs_k_local(Topology& topo, const CutWork& cw, int32_t cut, LocalEdge* edges,
+                             int32_t* table) {
+  using Edge = LocalEdge;
+  constexpr int32_t kTable = kLocalEdgeTable;
+  int32_t size = 64;  // (the power of two >= 4 edges a cut's edge, within the table)
+  while (size < 4 * 18 * cut && size < kTable) size *= 2;
   std::fill(table, table + size, -1);
   // The edges, each once with its last visit's orientation: visited last to first.
   int32_t count = 0;
@@ -250,6 +254,30 @@ void refresh_springs_k_local(Topology& topo, const CutWork& cw, int32_t cut) {
 }
 
 }  // namespace
+
+namespace {
+// By a key's hash: its last face so far, or -1; at most half full (a star has at most
+// 3 kCutMaxStar faces).
+constexpr int32_t kFaceTable = 4096;
+static_assert(kFaceTable >= 2 * 3 * kCutMaxStar, "the face table must stay half empty");
+}  // namespace
+
+// A cut's work arrays, in the world's CutWork::scratch (sized by cut_scratch_bytes).
+struct CutScratch {
+  StarItem items[kCutMaxStar];
+  StarFace faces[3 * kCutMaxStar];
+  int32_t face_next[3 * kCutMaxStar];
+  int32_t key_last[kFaceTable];
+  int32_t piece_node[kCutMaxStar], piece_had[kCutMaxStar];
+  uint64_t finder_keys[SpringFinder::kSize];
+  int32_t finder_springs[SpringFinder::kSize];
+  LocalEdge local_edges[kMaxLocalEdges];
+  int32_t local_table[kLocalEdgeTable];
+};
+
+size_t cut_scratch_words() {
+  return (sizeof(CutScratch) + sizeof(uint64_t) - 1) / sizeof(uint64_t);
+}
 
 double tet_positive_fraction(const double phi[4]) {
   int pos[4], neg[4], np = 0, nn = 0;
@@ -345,14 +373,13 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   // a new (virtual) node. The point's earlier virtual nodes are in the search (a blade cuts a
   // tet a step), so that copies cut in turn share them. Nothing changes yet, so a refusal
   // leaves the world as it was.
-  StarItem items[kCutMaxStar];
-  StarFace faces[3 * kCutMaxStar];
-  int32_t face_next[3 * kCutMaxStar];  // the next face on the same two points, or -1
-  // By a key's hash: its last face so far, or -1; at most half full (a star has at most
-  // 3 kCutMaxStar faces).
-  constexpr int32_t kFaceTable = 4096;
-  static_assert(kFaceTable >= 2 * 3 * kCutMaxStar, "the face table must stay half empty");
-  int32_t key_last[kFaceTable];
+  // (the work arrays, some 100 KB, are the world's: CutScratch, reserved with the body, so
+  // that a cut needs little of the calling thread's stack)
+  CutScratch& scratch = *reinterpret_cast<CutScratch*>(cw.scratch.data());
+  StarItem* items = scratch.items;
+  StarFace* faces = scratch.faces;
+  int32_t* face_next = scratch.face_next;  // the next face on the same two points, or -1
+  int32_t* key_last = scratch.key_last;
   // Whether the plane crosses a whole tet, found when first asked (most are never asked).
   auto whole_crossed = [&](StarItem& it) {
     if (it.crossing == kNotKnown) {
@@ -474,7 +501,8 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
     // else a new one (numbered in the order of the pieces' first items: a root is its piece's
     // lowest item).
     // (every link points to a lower item, so one pass in order sets each item's to its root)
-    int32_t piece_node[kCutMaxStar], piece_had[kCutMaxStar];
+    int32_t* piece_node = scratch.piece_node;
+    int32_t* piece_had = scratch.piece_had;
     for (int32_t j = 0; j < m; ++j) {
       items[j].parent = items[items[j].parent].parent;
       piece_node[j] = piece_had[j] = -1;
@@ -533,7 +561,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   if (!topo.per_tet_shares()) topo.paper_shares_from_springs(0);
   const int32_t first_appended = topo.tet_count;  // the second copies follow in slot order
   fetch_end_lists(topo, cw, node_count);
-  SpringFinder springs(topo, cut);
+  SpringFinder springs(topo, cut, scratch.finder_keys, scratch.finder_springs);
   for (int32_t slot = 0; slot < cut; ++slot) {
     const int32_t t = cw.tets[size_t(slot)];
     const int32_t* orig = &cw.orig[size_t(4 * slot)];
@@ -605,7 +633,7 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   }
   topo.k_shared = true;  // (the paper's mode: springs no longer all have the one k)
   if (cut <= kLocalCutTets) {
-    refresh_springs_k_local(topo, cw, cut);
+    refresh_springs_k_local(topo, cw, cut, scratch.local_edges, scratch.local_table);
   } else {
     for (int32_t slot = 0; slot < cut; ++slot)
       for (int copy = -1; copy < 2; ++copy) {  // the springs of the tet as it was, then its copies'

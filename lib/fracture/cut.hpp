@@ -30,6 +30,9 @@ constexpr int32_t kCutNoRoomNodes = -2;   // the virtual nodes would exceed the 
 constexpr int32_t kCutStarTooLarge = -3;  // a node has more tets than a cut can sort (kCutMaxStar)
 constexpr int32_t kCutMaxStar = 512;      // copies around one node a cut can handle
 
+// 64-bit words of the work arrays a cut uses (CutWork::scratch, sized when a body is added).
+size_t cut_scratch_words();
+
 // The share of a tet's volume where the linear function with corner values phi is >= 0.
 double tet_positive_fraction(const double phi[4]);
 

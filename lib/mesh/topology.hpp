@@ -161,6 +161,9 @@ struct CutWork {
     double mass;
   };
   std::vector<Transfer> transfers;  // (8 x tet capacity)
+  // The star search's and spring lookups' arrays (fracture/cut.cpp's CutScratch), sized by
+  // cut_scratch_words when a body is added.
+  std::vector<uint64_t> scratch;
   int32_t mark = 0;
   void reserve(int32_t node_capacity, int32_t tet_capacity) {
     const size_t t = size_t(tet_capacity);
