@@ -605,6 +605,9 @@ int32_t fragment_contact_resolve(FragmentContact& fc, const Topology& topo, cons
         // a first filter without its corners.
         if (fc.tet_fragment[size_t(t)] != fb || !in_box(&fc.tet_box[6 * size_t(t)], xp, radius))
           return;
+        // (a tet hashed into several cells may be in one bucket more than once: the list holds
+        // one entry a tet of capacity, so a repeat past that is passed over, not written)
+        if (size_t(near_count) >= fc.near_tet.size()) return;
         double* box = near_bounds + 6 * near_count;
         tet_bounds(topo, x1, t, box);
         if (in_box(box, xp, radius)) near[near_count++] = t;

@@ -346,6 +346,7 @@ struct Server::Impl {
     const bool same = c.nodes == initial_counts.nodes && c.tets == initial_counts.tets &&
                       c.springs == initial_counts.springs &&
                       c.capacity_nodes == initial_counts.capacity_nodes &&
+                      c.capacity_tets == initial_counts.capacity_tets &&
                       sb_world_get_tets(w, tets.data(), c.tets) == SB_OK && tets == initial_tets;
     if (!same) {
       std::fprintf(stderr,

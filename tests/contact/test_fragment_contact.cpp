@@ -418,6 +418,32 @@ void cut_halves_meet_at_the_plane(void**) {
   sb_world_destroy(w);
 }
 
+// Two single-tet bodies overlapping in a world with no room for tets beyond them (max_tets 2):
+// a tet hashed into several cells can sit in one bucket more often than the narrow phase's list
+// has room for; it is passed over, never written past the list (AddressSanitizer saw the write).
+void crowded_bucket_stays_in_bounds(void**) {
+  sb_world_def def = sb_default_world_def();
+  def.gravity[2] = 0, def.fragment_contact = 1, def.fracture = 0, def.max_tets = 2;
+  sb_world* w = nullptr;
+  SB_CHECK(sb_world_create(&def, &w));
+  const double h = 0.01;
+  const double o[3] = {0.17063298724408149, -0.42531889804321432, -0.092509332778495379};
+  const double d[3] = {0.0016522269217925292, 0.0011368080199948489, 0.0018679561848137906};
+  double p[12] = {0, 0, 0, h, 0, 0, 0, h, 0, 0, 0, h};
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 3; ++k) p[3 * i + k] += o[k];
+  const int32_t tet[4] = {0, 1, 2, 3};
+  SB_CHECK(sb_world_add_mesh(w, p, 4, tet, 1));
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 3; ++k) p[3 * i + k] += d[k];
+  SB_CHECK(sb_world_add_mesh(w, p, 4, tet, 1));
+  for (int k = 0; k < 20; ++k) SB_CHECK(sb_world_step(w, 1));
+  sb_stats st;
+  SB_CHECK(sb_world_get_stats(w, &st));
+  assert_true(std::isfinite(st.kinetic_energy));
+  sb_world_destroy(w);
+}
+
 void bad_value_is_refused(void**) {
   sb_world* w = sbt::paper_world();
   sb_world_def def = sb_default_world_def();
@@ -458,6 +484,7 @@ int main() {
       cmocka_unit_test(paper_press_with_pieces),
       cmocka_unit_test(cut_halves_stay_at_rest),
       cmocka_unit_test(cut_halves_meet_at_the_plane),
+      cmocka_unit_test(crowded_bucket_stays_in_bounds),
       cmocka_unit_test(bad_value_is_refused),
       cmocka_unit_test(point_in_tet_matches),
   };
