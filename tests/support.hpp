@@ -54,7 +54,10 @@ inline sb_world* paper_world(sb_world_def def = sb_default_world_def(), bool anc
 
 // The default sphere, started over the paper block's middle, pressed `down` a step (0.2 mm) and
 // drifting `drift` a step along x (0.05 mm), one step per call: a scripted press that fractures.
-inline int32_t press_sphere(sb_world* w, int steps, double down = 0.0002, double drift = 0.00005) {
+// after_step() runs after each step (a test's per-step counts).
+template <class AfterStep>
+inline int32_t press_sphere_each(sb_world* w, int steps, AfterStep after_step, double down = 0.0002,
+                                 double drift = 0.00005) {
   sb_tool_def t = sb_default_tool_def();
   t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
   int32_t id = -1;
@@ -65,8 +68,25 @@ inline int32_t press_sphere(sb_world* w, int steps, double down = 0.0002, double
     p.position[0] = 0.05 + drift * k;
     SB_CHECK(sb_tool_set_pose(w, id, &p));
     SB_CHECK(sb_world_step(w, 1));
+    after_step();
   }
   return id;
+}
+inline int32_t press_sphere(sb_world* w, int steps, double down = 0.0002, double drift = 0.00005) {
+  return press_sphere_each(
+      w, steps, [] {}, down, drift);
+}
+
+// Cuts the paper block in two by the plane x = `x` (sb_world_cut_plane) and checks that it made
+// two fragments.
+inline void cut_in_two(sb_world* w, double x) {
+  const double point[3] = {x, 0.05, 0.02}, normal[3] = {1, 0, 0};
+  int32_t cut = 0;
+  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
+  assert_true(cut > 0);
+  int32_t fragments = 0;
+  SB_CHECK(sb_world_fragment_count(w, &fragments));
+  assert_int_equal(fragments, 2);
 }
 
 inline uint64_t hash(const sb_world* w) {

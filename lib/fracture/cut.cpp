@@ -279,6 +279,22 @@ size_t cut_scratch_words() {
   return (sizeof(CutScratch) + sizeof(uint64_t) - 1) / sizeof(uint64_t);
 }
 
+int32_t edge_tets(const Topology& topo, int32_t a, int32_t b, int32_t* out, int32_t room,
+                  bool* all_cut) {
+  int32_t n = 0;
+  bool every = true;
+  for (int32_t c = topo.node_first_corner[size_t(a)]; c >= 0; c = topo.corner_next[size_t(c)]) {
+    const int32_t t = c >> 2;
+    const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
+    if (tn[0] != b && tn[1] != b && tn[2] != b && tn[3] != b) continue;
+    every = every && topo.tet_fraction[size_t(t)] < 1;
+    if (n < room) out[n] = t;
+    ++n;
+  }
+  if (all_cut) *all_cut = every;
+  return n;
+}
+
 double tet_positive_fraction(const double phi[4]) {
   int pos[4], neg[4], np = 0, nn = 0;
   for (int i = 0; i < 4; ++i) (phi[i] >= 0 ? pos[np++] : neg[nn++]) = i;

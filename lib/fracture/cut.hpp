@@ -36,6 +36,12 @@ size_t cut_scratch_words();
 // The share of a tet's volume where the linear function with corner values phi is >= 0.
 double tet_positive_fraction(const double phi[4]);
 
+// The tets holding edge a-b, in a's corner order (walks a's corners: O(degree)), the first
+// `room` of them into out; returns their count, and in *all_cut (may be null) whether every one
+// of them is a cut copy. A spring's tets, for a cut across it (fracture_cuts).
+int32_t edge_tets(const Topology& topo, int32_t a, int32_t b, int32_t* out, int32_t room,
+                  bool* all_cut = nullptr);
+
 // Cuts, by the plane through `point` with unit normal `normal` at the current positions, the
 // tets of `tets` (count of them; nullptr: every tet of the world) that the plane crosses and
 // that were not cut before. Mass is kept to the last bit (each node's mass is shared exactly

@@ -9,27 +9,6 @@
 
 namespace sb {
 
-namespace {
-
-// The tets holding edge a-b (walks a's corners: O(degree)), at most `room`; returns their count,
-// and in *all_cut whether every one of them is a cut copy.
-int32_t edge_tets(const Topology& topo, int32_t a, int32_t b, int32_t* out, int32_t room,
-                  bool* all_cut) {
-  int32_t n = 0;
-  *all_cut = true;
-  for (int32_t c = topo.node_first_corner[size_t(a)]; c >= 0; c = topo.corner_next[size_t(c)]) {
-    const int32_t t = c >> 2;
-    const int32_t* tn = &topo.tet_nodes[size_t(4 * t)];
-    if (tn[0] != b && tn[1] != b && tn[2] != b && tn[3] != b) continue;
-    *all_cut = *all_cut && topo.tet_fraction[size_t(t)] < 1;
-    if (n < room) out[n] = t;
-    ++n;
-  }
-  return n;
-}
-
-}  // namespace
-
 void fracture_stage(sb_world* w, SplitCandidate* cand, int32_t count) {
   Topology& topo = w->topo;
   if (count == 0) return;

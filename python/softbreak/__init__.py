@@ -657,48 +657,50 @@ class World:
         their tets), from the tets sharing it when youngs_modulus is set."""
         return self._array(_lib.sb_world_get_spring_stiffness, self.counts.springs, np.float64)
 
-    @property
-    def surface(self) -> Surface:
-        """Boundary triangles (wound outward), their crack flags and the tet of each."""
+    def _triangles(self, query, first, ctype) -> tuple:
+        """A surface query's protocol (sb_world_get_surface, sb_world_get_cut_surface): the count,
+        then the triangles (first: an (n, ...) array of `ctype` made for a count n), their crack
+        flags and tets."""
         count = ctypes.c_int32()
-        _check(_lib.sb_world_get_surface(self._w, None, None, None, 0, ctypes.byref(count)))
+        _check(query(self._w, None, None, None, 0, ctypes.byref(count)))
         n = count.value
-        tris = np.empty((n, 3), dtype=np.int32)
+        out = first(n)
         crack = np.empty(n, dtype=np.uint8)
         tets = np.empty(n, dtype=np.int32)
         _check(
-            _lib.sb_world_get_surface(
+            query(
                 self._w,
-                _ptr(tris, ctypes.c_int32),
+                _ptr(out, ctype),
                 _ptr(crack, ctypes.c_uint8),
                 _ptr(tets, ctypes.c_int32),
                 n,
                 ctypes.byref(count),
             )
         )
-        return Surface(tris, crack.view(np.bool_), tets)
+        return out, crack.view(np.bool_), tets
+
+    @property
+    def surface(self) -> Surface:
+        """Boundary triangles (wound outward), their crack flags and the tet of each."""
+        return Surface(
+            *self._triangles(
+                _lib.sb_world_get_surface,
+                lambda n: np.empty((n, 3), dtype=np.int32),
+                ctypes.c_int32,
+            )
+        )
 
     def cut_surface(self) -> CutSurface:
         """The material's surface inside cut tets (sb_world_get_cut_surface): triangles in world
         coordinates, their crack flags and the tet of each; draw them instead of surface()'s
         faces of those tets."""
-        count = ctypes.c_int32()
-        _check(_lib.sb_world_get_cut_surface(self._w, None, None, None, 0, ctypes.byref(count)))
-        n = count.value
-        pos = np.empty((n, 3, 3), dtype=np.float64)
-        crack = np.empty(n, dtype=np.uint8)
-        tets = np.empty(n, dtype=np.int32)
-        _check(
-            _lib.sb_world_get_cut_surface(
-                self._w,
-                _ptr(pos, ctypes.c_double),
-                _ptr(crack, ctypes.c_uint8),
-                _ptr(tets, ctypes.c_int32),
-                n,
-                ctypes.byref(count),
+        return CutSurface(
+            *self._triangles(
+                _lib.sb_world_get_cut_surface,
+                lambda n: np.empty((n, 3, 3), dtype=np.float64),
+                ctypes.c_double,
             )
         )
-        return CutSurface(pos, crack.view(np.bool_), tets)
 
     @property
     def mesh_quality(self) -> MeshQuality:

@@ -58,13 +58,8 @@ int main(int argc, char** argv) {
           for (int l = 2; l < n / 2 - 1; l += 3) {
             const int32_t a = i + (n + 1) * (j + (n + 1) * l), b = a + 1;  // an x edge
             int32_t tets[sb::kCutMaxStar];
-            int32_t count = 0;
-            const sb::Topology& topo = w->topo;
-            for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0;
-                 k = topo.corner_next[size_t(k)]) {
-              const int32_t* tn = &topo.tet_nodes[size_t(4 * (k >> 2))];
-              if (tn[0] == b || tn[1] == b || tn[2] == b || tn[3] == b) tets[count++] = k >> 2;
-            }
+            const int32_t count =
+                std::min(sb::edge_tets(w->topo, a, b, tets, sb::kCutMaxStar), sb::kCutMaxStar);
             if (count == 0) continue;
             double mid[3], unit[3], len = 0;
             for (int d = 0; d < 3; ++d) {

@@ -25,19 +25,23 @@ trap 'rm -rf "$work"' EXIT
 mkdir -p tests/bench/results
 # a: the tool touches the top, b: pressed in, c: the first cracks, d: the crack grows, e: the end.
 times="0.5 1.2 1.6 2.4 3.5"
+# Appends to frames the dumped frame of DIR nearest each time of $times (frames.csv: frame, step,
+# time, splits, fragments, file), printing its time, splits and fragments.
+add_frames() {
+  local dir=$1 t f
+  for t in $times; do
+    f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
+          if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' "$dir/frames.csv")
+    frames+=("$dir/$f")
+    awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
+      "$dir/frames.csv"
+  done
+}
 for scene in paper-sphere paper-cylinder; do
   "$build/server/softbreak-server" --offline --scene "server/scenes/$scene.json" \
     --dump "$work/$scene" --dump-every 5 | tail -n 1 > "$work/$scene.json"
   frames=()
-  for t in $times; do
-    # The frame whose time is nearest t (frames.csv: frame,step,time,splits,fragments,file).
-    f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
-          if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' \
-          "$work/$scene/frames.csv")
-    frames+=("$work/$scene/$f")
-    awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
-      "$work/$scene/frames.csv"
-  done
+  add_frames "$work/$scene"
   "$build/tests/bench/contact_sheet" --gap 8 "tests/bench/results/$scene-sheet.png" "${frames[@]}"
 done
 
@@ -52,14 +56,7 @@ json.dump(s, open(sys.argv[2], "w"))' "server/scenes/$scene.json" "$work/$scene-
     "$build/server/softbreak-server" --offline --scene "$variant" --dump "$work/rows-$name" \
       --dump-every 5 | tail -n 1 > "$work/rows-$name.json"
     echo "$name:"
-    for t in $times; do
-      f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
-            if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' \
-            "$work/rows-$name/frames.csv")
-      frames+=("$work/rows-$name/$f")
-      awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
-        "$work/rows-$name/frames.csv"
-    done
+    add_frames "$work/rows-$name"
   done
 done
 "$build/tests/bench/contact_sheet" --gap 8 --columns 5 --half \
@@ -71,14 +68,7 @@ for scene in material-sphere graded-sphere graded-fine-sphere; do
   "$build/server/softbreak-server" --offline --scene "server/scenes/$scene.json" \
     --dump "$work/$scene" --dump-every 50 | tail -n 1 > "$work/$scene.json"
   echo "$scene:"
-  for t in $times; do
-    f=$(awk -F, -v t="$t" 'NR > 1 { d = $3 - t; if (d < 0) d = -d;
-          if (best == "" || d < bd) { best = $6; bd = d } } END { print best }' \
-          "$work/$scene/frames.csv")
-    frames+=("$work/$scene/$f")
-    awk -F, -v f="$f" '$6 == f { printf "  %s t=%s s: %s splits, %s fragment(s)\n", f, $3, $4, $5 }' \
-      "$work/$scene/frames.csv"
-  done
+  add_frames "$work/$scene"
 done
 "$build/tests/bench/contact_sheet" --gap 8 --columns 5 --half \
   tests/bench/results/graded-sphere-sheet.png "${frames[@]}"

@@ -236,23 +236,14 @@ void paper_press_with_pieces(void**) {
     sb_world_def def = sb_default_world_def();
     def.fragment_contact = run < 2;
     sb_world* w = sbt::paper_world(def);
-    sb_tool_def t = sb_default_tool_def();
-    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
-    int32_t id = -1;
-    SB_CHECK(sb_tool_create(w, &t, &id));
-    for (int k = 0; k < 250; ++k) {
-      sb_pose p = t.pose;
-      p.position[2] = 0.07 - 0.0002 * k;
-      p.position[0] = 0.05 + 0.00005 * k;
-      SB_CHECK(sb_tool_set_pose(w, id, &p));
-      SB_CHECK(sb_world_step(w, 1));
+    sbt::press_sphere_each(w, 250, [&] {
       pushes[run] += w->fragments.last_pushes;
       sb_step_events ev;
       SB_CHECK(sb_world_get_events(w, &ev));
       const int32_t o = penetrations(frame_of(w));
       overlaps[run] += o;
       if (ev.splits == 0) quiet_overlaps[run] += o;
-    }
+    });
     sbt::check_topology(w);
     int32_t fragments = 0;
     SB_CHECK(sb_world_fragment_count(w, &fragments));
@@ -291,13 +282,7 @@ sb_world* cut_block(bool thrown = false) {
   def.fragment_contact = 1;
   def.fracture = 0;  // two fragments throughout: a split would make more
   sb_world* w = sbt::paper_world(def, false);
-  const double point[3] = {kCutX, 0.05, 0.02}, normal[3] = {1, 0, 0};
-  int32_t cut = 0;
-  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
-  assert_true(cut > 0);
-  int32_t fragments = 0;
-  SB_CHECK(sb_world_fragment_count(w, &fragments));
-  assert_int_equal(fragments, 2);
+  sbt::cut_in_two(w, kCutX);
   return w;
 }
 

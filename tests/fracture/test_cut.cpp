@@ -90,12 +90,9 @@ uint64_t cut_result_hash(const sb_world* w) {
 // The tets holding spring a-b cut by the plane through its middle perpendicular to it (what
 // fracture_cuts does for a strand no split can separate); returns cut_by_plane's result.
 int32_t local_cut(sb_world* w, int32_t a, int32_t b) {
-  const sb::Topology& topo = w->topo;
-  int32_t tets[sb::kCutMaxStar], count = 0;
-  for (int32_t k = topo.node_first_corner[size_t(a)]; k >= 0; k = topo.corner_next[size_t(k)]) {
-    const int32_t* tn = &topo.tet_nodes[size_t(4 * (k >> 2))];
-    if (tn[0] == b || tn[1] == b || tn[2] == b || tn[3] == b) tets[count++] = k >> 2;
-  }
+  int32_t tets[sb::kCutMaxStar];
+  const int32_t count =
+      std::min(sb::edge_tets(w->topo, a, b, tets, sb::kCutMaxStar), sb::kCutMaxStar);
   const double* x = w->pos();
   double mid[3], unit[3], len = 0;
   for (int d = 0; d < 3; ++d) {
@@ -399,20 +396,11 @@ static void test_fracture_cuts_strands(void**) {
     sb_world* w = sbt::paper_world(def);
     const double m0 = sbt::total_mass(w);
     int64_t tets_cut = 0;
-    sb_tool_def t = sb_default_tool_def();
-    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.07;
-    int32_t id = -1;
-    SB_CHECK(sb_tool_create(w, &t, &id));
-    for (int k = 0; k < 300; ++k) {
-      sb_pose p = t.pose;
-      p.position[2] = 0.07 - 0.0002 * k;
-      p.position[0] = 0.05 + 0.00005 * k;
-      SB_CHECK(sb_tool_set_pose(w, id, &p));
-      SB_CHECK(sb_world_step(w, 1));
+    sbt::press_sphere_each(w, 300, [&] {
       sb_step_events e;
       SB_CHECK(sb_world_get_events(w, &e));
       tets_cut += e.tets_cut;
-    }
+    });
     int64_t unsplittable = 0, unstable = 0;
     SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSPLITTABLE, &unsplittable));
     SB_CHECK(sb_world_warning_count(w, SB_WARN_UNSTABLE, &unstable));

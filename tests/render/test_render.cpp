@@ -99,13 +99,7 @@ void cut_block(sb_world* w) {
 // the cells at 0.04 < x < 0.05 hold the material on their side, their whole shape reaching to
 // their virtual nodes), then moves each half `apart` away from the plane along x.
 void cut_block_off_lattice(sb_world* w, double apart) {
-  const double point[3] = {0.0437, 0.05, 0.02}, normal[3] = {1, 0, 0};
-  int32_t cut = 0;
-  SB_CHECK(sb_world_cut_plane(w, point, normal, &cut));
-  assert_true(cut > 0);
-  int32_t fragments = 0;
-  SB_CHECK(sb_world_fragment_count(w, &fragments));
-  assert_int_equal(fragments, 2);
+  sbt::cut_in_two(w, 0.0437);
   sb_counts c;
   SB_CHECK(sb_world_get_counts(w, &c));
   assert_true(c.cut_tets > 0);
