@@ -81,9 +81,11 @@ GuardParams guard_params(const sb_world* w) {
 // The pass over every node in chunks for the world's pool (one thread runs them in turn). Each
 // chunk writes only its own index range, so the result is the same bits whoever runs which
 // chunk and equal to the spring-order scatter of spring_forces (the gather adds in its order).
-//   job 1: per-spring forces (spring chunks) and six tet volumes (tet chunks), both from x alone;
+//   job 1: per-spring forces (spring chunks) and how far each node is from where the guard's
+//          bounds were made (node chunks), from x alone;
 //   job 2: each node's force gathered from its row (node chunks) and the tets the guard must
-//          look at (tet chunks, which need job 1's longest spring);
+//          look at (tet chunks, which need job 1's longest spring), from the six volumes of the
+//          blocks of tets that a bound cannot pass over (GuardBlocks);
 //   then, on the caller's thread, eq. 6 on those few tets in tet order (it adds to the forces).
 struct ForcePass {
   const Topology* topo;
@@ -100,6 +102,8 @@ struct ForcePass {
   int32_t* candidate_counts;   // (spring chunks)
   double* chunk_max_len2;      // (spring chunks)
   int32_t* flagged_counts;     // (tet chunks)
+  int32_t* exact_counts;       // (tet chunks) blocks whose volumes were computed
+  GuardBlocks* blocks;
   int32_t spring_chunks, tet_chunks, node_chunks;
   const int32_t* order;  // job chunk -> this pass's chunk (see merge_chunks)
   double max_len2;
@@ -118,18 +122,18 @@ void merge_chunks(int32_t a, int32_t b, int32_t* order) {
   }
 }
 
-void force_job_springs_and_volumes(void* ctx, int32_t job_chunk) {
+void force_job_springs_and_drift(void* ctx, int32_t job_chunk) {
   ForcePass& p = *static_cast<ForcePass*>(ctx);
   const int32_t c = p.order[job_chunk];
-  if (c < p.spring_chunks) {
-    const int32_t s0 = c * kSpringChunk, s1 = std::min(p.springs.count, s0 + kSpringChunk);
-    p.chunk_max_len2[c] =
-        spring_pass_range(p.springs, s0, s1, p.x, p.stretch_limit, p.F,
-                          p.candidates ? p.candidates + s0 : nullptr, &p.candidate_counts[c]);
+  if (c >= p.spring_chunks) {
+    const int32_t n0 = (c - p.spring_chunks) * kNodeChunk;
+    guard_node_drift(*p.blocks, n0, std::min(p.topo->node_count, n0 + kNodeChunk), p.x);
     return;
   }
-  const int32_t t0 = (c - p.spring_chunks) * kTetChunk;
-  guard_volumes_range(p.tets, t0, std::min(p.tets.count, t0 + kTetChunk), p.x, p.vol6);
+  const int32_t s0 = c * kSpringChunk, s1 = std::min(p.springs.count, s0 + kSpringChunk);
+  p.chunk_max_len2[c] =
+      spring_pass_range(p.springs, s0, s1, p.x, p.stretch_limit, p.F,
+                        p.candidates ? p.candidates + s0 : nullptr, &p.candidate_counts[c]);
 }
 
 void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
@@ -142,9 +146,11 @@ void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
   }
   const int32_t k = c - p.node_chunks, t0 = k * kTetChunk;
   p.flagged_counts[k] =
-      guard_flag_range(p.tets, p.guard, t0, std::min(p.tets.count, t0 + kTetChunk), p.max_len2,
-                       p.vol6, p.flagged + t0);
+      guard_flag_blocks(p.tets, p.guard, *p.topo, t0, std::min(p.tets.count, t0 + kTetChunk),
+                        p.max_len2, p.x, *p.blocks, p.vol6, p.flagged + t0, &p.exact_counts[k]);
 }
+
+static_assert(kTetChunk % kTetBlock == 0, "a chunk of tets holds whole blocks (GuardBlocks)");
 
 int32_t chunks_of(int32_t count, int32_t chunk) {
   return (count + chunk - 1) / chunk;
@@ -174,16 +180,20 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
   p.candidate_counts = w->scratch.take<int32_t>(size_t(p.spring_chunks) + 1);
   p.chunk_max_len2 = w->scratch.take<double>(size_t(p.spring_chunks) + 1);
   p.flagged_counts = w->scratch.take<int32_t>(size_t(p.tet_chunks) + 1);
-  const size_t most_chunks = size_t(std::max(p.spring_chunks, p.node_chunks) + p.tet_chunks);
+  p.exact_counts = w->scratch.take<int32_t>(size_t(p.tet_chunks) + 1);
+  const size_t most_chunks = size_t(std::max(p.spring_chunks, p.tet_chunks) + p.node_chunks);
   int32_t* order = w->scratch.take<int32_t>(most_chunks + 1);
   if (!p.F || !p.vol6 || !p.flagged || !p.candidate_counts || !p.chunk_max_len2 ||
-      !p.flagged_counts || !order)
+      !p.flagged_counts || !p.exact_counts || !order)
     return false;
   p.candidates = step.candidates;
   p.order = order;
+  p.blocks = &w->guard_blocks;
+  if (guard) guard_blocks_begin(w->guard_blocks, topo, x);
   WorkerPool& pool = *w->pool;
-  merge_chunks(p.spring_chunks, p.tet_chunks, order);
-  pool.run(p.spring_chunks + p.tet_chunks, force_job_springs_and_volumes, &p);
+  const int32_t drift_chunks = guard ? p.node_chunks : 0;
+  merge_chunks(p.spring_chunks, drift_chunks, order);
+  pool.run(p.spring_chunks + drift_chunks, force_job_springs_and_drift, &p);
   p.max_len2 = 0;
   for (int32_t c = 0; c < p.spring_chunks; ++c)
     p.max_len2 = std::max(p.max_len2, p.chunk_max_len2[c]);
@@ -192,9 +202,14 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
                                       : 0;
   merge_chunks(p.node_chunks, p.tet_chunks, order);
   pool.run(p.node_chunks + p.tet_chunks, force_job_gather_and_flag, &p);
-  for (int32_t k = 0; k < p.tet_chunks; ++k)
+  int32_t exact = 0;
+  for (int32_t k = 0; k < p.tet_chunks; ++k) {
     guard_apply_listed(p.tets, p.guard, x, p.flagged + size_t(k) * kTetChunk, p.flagged_counts[k],
                        p.vol6, p.f);
+    exact += p.exact_counts[k];
+  }
+  w->guard_blocks.exact_blocks += exact;
+  w->guard_blocks.skipped_blocks += chunks_of(p.tets.count, kTetBlock) * int32_t(guard) - exact;
   return true;
 }
 

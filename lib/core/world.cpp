@@ -200,6 +200,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->active_tet_ids.resize(size_t(tet_cap), 0);
     w->coef.resize(size_t(kCoefPerNode) * size_t(node_cap), 0.0);
     w->contact.tet_mark.resize(size_t(tet_cap), 0);
+    w->guard_blocks.reserve(node_cap, tet_cap);
     w->fragments.reserve(node_cap, tet_cap);
     w->query_scratch.resize(size_t(tet_cap), 0);
     w->scratch.reserve(step_scratch_bytes(node_cap, spring_cap, tet_cap));

@@ -31,6 +31,7 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
   tet_fraction.reserve(size_t(tets));
   tet_phi.reserve(size_t(4) * size_t(tets));
   tet_capacity = std::max(tet_capacity, tets);
+  tet_block_stamp.resize(size_t(tet_capacity / kTetBlock) + 1, 0);
   if (springs > spring_capacity) {
     spring_nodes.resize(size_t(2) * size_t(springs));
     spring_rest.resize(size_t(springs));
@@ -211,6 +212,7 @@ int32_t Topology::find_spring(int32_t a, int32_t b) const {
 
 void Topology::link_corner(int32_t corner, int32_t n) {
   tet_nodes[size_t(corner)] = n;
+  ++tet_block_stamp[size_t(corner / (4 * kTetBlock))];
   corner_next[size_t(corner)] = node_first_corner[size_t(n)];
   node_first_corner[size_t(n)] = corner;
 }

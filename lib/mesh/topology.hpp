@@ -16,6 +16,9 @@ namespace sb {
 constexpr int kFaceCorners[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
 // The 6 edges of a tet as corner pairs.
 constexpr int kEdgeCorners[6][2] = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+// Tets t with the same t / kTetBlock form a block, the unit over which the inversion guard
+// bounds volumes between steps (physics/springs.hpp, GuardBlocks).
+constexpr int32_t kTetBlock = 64;
 
 struct Topology {
   // --- nodes ---
@@ -32,6 +35,9 @@ struct Topology {
   std::vector<int32_t> corner_next;      // (4 x tets) next corner of the same node, -1 at the end
   std::vector<double> corner_mass;       // (4 x tets) the share of its node's mass a corner carries
   std::vector<uint8_t> tet_outer_faces;  // (tets) bit f set: face f was on the surface when added
+  // (tet_capacity / kTetBlock + 1) bumped whenever a corner of a tet of the block is (re)linked,
+  // so that what is kept per block (its nodes) is known to be stale.
+  std::vector<uint32_t> tet_block_stamp;
   // Rest geometry of each tet, fixed for its life (a split moves corners, never rest positions):
   // what the inversion guard (eq. 6) measures each tet against, so that it scales with the tet.
   std::vector<double> tet_rest_height;  // (4 x tets) rest distance of corner f from face f's plane

@@ -1,5 +1,7 @@
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -59,6 +61,126 @@ __attribute__((target("avx2"))) void tet_volumes6_avx2(int32_t tets, const int32
   tet_volumes6_scalar(tets - t, tn + 4 * t, x, vol6 + t);
 }
 #endif
+
+// The same six volumes (the same bits) and, for the bound of GuardBlocks, over the tets: the
+// smallest volume, the largest squared length of the edges from corner 0 and the largest sum of
+// the squared gradients of the volume by the four corners (b x c, c x a, a x b and minus their
+// sum, for edges a, b, c from corner 0). A NaN anywhere makes them all NaN.
+struct BlockShape {
+  double vmin, edge2, grad2;
+};
+
+BlockShape tet_volumes6_shape_scalar(int32_t tets, const int32_t* __restrict tn,
+                                     const double* __restrict x, double* __restrict vol6) {
+  BlockShape s{INFINITY, 0, 0};
+  bool nan = false;
+  for (int32_t t = 0; t < tets; ++t) {
+    const int32_t i0 = 3 * tn[4 * t], i1 = 3 * tn[4 * t + 1], i2 = 3 * tn[4 * t + 2],
+                  i3 = 3 * tn[4 * t + 3];
+    const double ax = x[i1] - x[i0], ay = x[i1 + 1] - x[i0 + 1], az = x[i1 + 2] - x[i0 + 2];
+    const double bx = x[i2] - x[i0], by = x[i2 + 1] - x[i0 + 1], bz = x[i2 + 2] - x[i0 + 2];
+    const double cx = x[i3] - x[i0], cy = x[i3 + 1] - x[i0 + 1], cz = x[i3 + 2] - x[i0 + 2];
+    const double m0 = by * cz - bz * cy, m1 = bx * cz - bz * cx, m2 = bx * cy - by * cx;
+    const double v = ax * m0 - ay * m1 + az * m2;
+    vol6[t] = v;
+    const double e = std::max(std::max(ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz),
+                              cx * cx + cy * cy + cz * cz);
+    // gradients: g1 = b x c = (m0, -m1, m2), g2 = c x a, g3 = a x b, g0 = -(g1 + g2 + g3)
+    const double g2x = cy * az - cz * ay, g2y = cz * ax - cx * az, g2z = cx * ay - cy * ax;
+    const double g3x = ay * bz - az * by, g3y = az * bx - ax * bz, g3z = ax * by - ay * bx;
+    const double g0x = m0 + g2x + g3x, g0y = g2y + g3y - m1, g0z = m2 + g2z + g3z;
+    const double g = (m0 * m0 + m1 * m1 + m2 * m2) + (g2x * g2x + g2y * g2y + g2z * g2z) +
+                     (g3x * g3x + g3y * g3y + g3z * g3z) + (g0x * g0x + g0y * g0y + g0z * g0z);
+    nan = nan || !(v == v && e == e && g == g);
+    s.vmin = std::min(s.vmin, v);
+    s.edge2 = std::max(s.edge2, e);
+    s.grad2 = std::max(s.grad2, g);
+  }
+  if (nan) s.vmin = s.edge2 = s.grad2 = NAN;
+  return s;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) inline __m256d norm2_avx2(__m256d px, __m256d py, __m256d pz) {
+  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(px, px), _mm256_mul_pd(py, py)),
+                       _mm256_mul_pd(pz, pz));
+}
+
+__attribute__((target("avx2"))) BlockShape tet_volumes6_shape_avx2(int32_t tets,
+                                                                   const int32_t* __restrict tn,
+                                                                   const double* __restrict x,
+                                                                   double* __restrict vol6) {
+  __m256d ve = _mm256_setzero_pd(), vg = _mm256_setzero_pd(), vm = _mm256_set1_pd(INFINITY),
+          vnan = _mm256_setzero_pd();
+  int32_t t = 0;
+  for (; t + 4 <= tets; t += 4) {
+    double e[9][4];
+    for (int j = 0; j < 4; ++j) {
+      const int32_t* n = tn + 4 * (t + j);
+      const double* p0 = x + 3 * n[0];
+      for (int c = 0; c < 3; ++c) {
+        const double* p = x + 3 * n[c + 1];
+        e[3 * c][j] = p[0] - p0[0];
+        e[3 * c + 1][j] = p[1] - p0[1];
+        e[3 * c + 2][j] = p[2] - p0[2];
+      }
+    }
+    const __m256d ax = _mm256_loadu_pd(e[0]), ay = _mm256_loadu_pd(e[1]),
+                  az = _mm256_loadu_pd(e[2]);
+    const __m256d bx = _mm256_loadu_pd(e[3]), by = _mm256_loadu_pd(e[4]),
+                  bz = _mm256_loadu_pd(e[5]);
+    const __m256d cx = _mm256_loadu_pd(e[6]), cy = _mm256_loadu_pd(e[7]),
+                  cz = _mm256_loadu_pd(e[8]);
+    // the determinant as tet_volumes6_avx2 computes it (the same bits)
+    const __m256d m0 = _mm256_sub_pd(_mm256_mul_pd(by, cz), _mm256_mul_pd(bz, cy));
+    const __m256d m1 = _mm256_sub_pd(_mm256_mul_pd(bx, cz), _mm256_mul_pd(bz, cx));
+    const __m256d m2 = _mm256_sub_pd(_mm256_mul_pd(bx, cy), _mm256_mul_pd(by, cx));
+    const __m256d v = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(ax, m0), _mm256_mul_pd(ay, m1)),
+                                    _mm256_mul_pd(az, m2));
+    _mm256_storeu_pd(vol6 + t, v);
+    const __m256d g2x = _mm256_sub_pd(_mm256_mul_pd(cy, az), _mm256_mul_pd(cz, ay));
+    const __m256d g2y = _mm256_sub_pd(_mm256_mul_pd(cz, ax), _mm256_mul_pd(cx, az));
+    const __m256d g2z = _mm256_sub_pd(_mm256_mul_pd(cx, ay), _mm256_mul_pd(cy, ax));
+    const __m256d g3x = _mm256_sub_pd(_mm256_mul_pd(ay, bz), _mm256_mul_pd(az, by));
+    const __m256d g3y = _mm256_sub_pd(_mm256_mul_pd(az, bx), _mm256_mul_pd(ax, bz));
+    const __m256d g3z = _mm256_sub_pd(_mm256_mul_pd(ax, by), _mm256_mul_pd(ay, bx));
+    const __m256d g0x = _mm256_add_pd(_mm256_add_pd(m0, g2x), g3x);
+    const __m256d g0y = _mm256_sub_pd(_mm256_add_pd(g2y, g3y), m1);
+    const __m256d g0z = _mm256_add_pd(_mm256_add_pd(m2, g2z), g3z);
+    const __m256d g = _mm256_add_pd(
+        _mm256_add_pd(_mm256_add_pd(norm2_avx2(m0, m1, m2), norm2_avx2(g2x, g2y, g2z)),
+                      norm2_avx2(g3x, g3y, g3z)),
+        norm2_avx2(g0x, g0y, g0z));
+    const __m256d l2 = _mm256_max_pd(_mm256_max_pd(norm2_avx2(ax, ay, az), norm2_avx2(bx, by, bz)),
+                                     norm2_avx2(cx, cy, cz));
+    // (max and min drop a NaN they meet; it is kept apart)
+    const __m256d all = _mm256_add_pd(_mm256_add_pd(v, l2), g);
+    vnan = _mm256_or_pd(vnan, _mm256_cmp_pd(all, all, _CMP_UNORD_Q));
+    vm = _mm256_min_pd(vm, v);
+    ve = _mm256_max_pd(ve, l2);
+    vg = _mm256_max_pd(vg, g);
+  }
+  BlockShape s = tet_volumes6_shape_scalar(tets - t, tn + 4 * t, x, vol6 + t);
+  double m[4], l[4], gg[4];
+  _mm256_storeu_pd(m, vm);
+  _mm256_storeu_pd(l, ve);
+  _mm256_storeu_pd(gg, vg);
+  for (int j = 0; j < 4; ++j) {
+    s.vmin = std::min(s.vmin, m[j]);
+    s.edge2 = std::max(s.edge2, l[j]);
+    s.grad2 = std::max(s.grad2, gg[j]);
+  }
+  if (_mm256_movemask_pd(vnan) || s.vmin != s.vmin) s.vmin = s.edge2 = s.grad2 = NAN;
+  return s;
+}
+#endif
+
+BlockShape tet_volumes6_shape(int32_t tets, const int32_t* tn, const double* x, double* vol6) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (spring_simd_enabled()) return tet_volumes6_shape_avx2(tets, tn, x, vol6);
+#endif
+  return tet_volumes6_shape_scalar(tets, tn, x, vol6);
+}
 
 void tet_volumes6(int32_t tets, const int32_t* tn, const double* x, double* vol6) {
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -182,6 +304,140 @@ int32_t guard_flag_range(TetView tets, const GuardParams& g, int32_t t0, int32_t
 void guard_apply_listed(TetView tets, const GuardParams& g, const double* x, const int32_t* list,
                         int32_t count, const double* vol6, double* f) {
   for (int32_t j = 0; j < count; ++j) guard_tet(tets, g, x, list[j], vol6[list[j]], f);
+}
+
+namespace {
+std::atomic<bool> g_block_bounds{true};
+}  // namespace
+
+bool guard_block_bounds(bool on) {
+  return g_block_bounds.exchange(on);
+}
+
+void GuardBlocks::reserve(int32_t node_capacity, int32_t tet_capacity) {
+  const size_t blocks = size_t(tet_capacity / kTetBlock) + 1;
+  x_ref.resize(size_t(3) * size_t(node_capacity), 0.0);
+  drift2.resize(size_t(node_capacity), 0.0);
+  nodes.resize(blocks * size_t(4 * kTetBlock), 0);
+  for (auto* a : {&node_count, &max_node}) a->resize(blocks, 0);
+  stamp.resize(blocks, 0);
+  listed.resize(blocks, 0);
+  bounded.resize(blocks, 0);
+  for (auto* a : {&vmin, &lmax, &grad, &dref, &hmax}) a->resize(blocks, 0.0);
+  tets = -1;  // a body was added: a new epoch, every block listed again
+}
+
+void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x) {
+  const bool recount = gb.tets != topo.tet_count;
+  if (!recount && gb.passes < GuardBlocks::kEpoch) {
+    ++gb.passes;
+    return;
+  }
+  const int32_t blocks = (topo.tet_count + kTetBlock - 1) / kTetBlock;
+  if (recount) {
+    // The blocks from the first one whose tets changed in number are listed again (a cut appends
+    // copies at the end; a body added, or undone, too).
+    const int32_t first = gb.tets < 0 ? 0 : std::min(gb.tets, topo.tet_count) / kTetBlock;
+    std::memset(gb.listed.data() + first, 0, size_t(std::max(0, blocks - first)));
+  }
+  std::memcpy(gb.x_ref.data(), x, sizeof(double) * 3 * size_t(topo.node_count));
+  gb.ref_nodes = topo.node_count;
+  gb.tets = topo.tet_count;
+  gb.passes = 1;
+  std::memset(gb.bounded.data(), 0, size_t(blocks));
+}
+
+void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x) {
+  if (!g_block_bounds.load(std::memory_order_relaxed)) return;
+  const double* __restrict r = gb.x_ref.data();
+  double* __restrict d2 = gb.drift2.data();
+  n1 = std::min(n1, gb.ref_nodes);
+  for (int32_t i = n0; i < n1; ++i) {
+    const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
+                 dz = x[3 * i + 2] - r[3 * i + 2];
+    d2[i] = dx * dx + dy * dy + dz * dz;
+  }
+}
+
+namespace {
+
+// Lists block b's distinct corner nodes (sorted) and its largest rest height.
+void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, int32_t t1) {
+  int32_t* list = gb.nodes.data() + size_t(b) * size_t(4 * kTetBlock);
+  const int32_t corners = 4 * (t1 - t0);
+  std::memcpy(list, topo.tet_nodes.data() + 4 * size_t(t0), sizeof(int32_t) * size_t(corners));
+  std::sort(list, list + corners);
+  const int32_t count = int32_t(std::unique(list, list + corners) - list);
+  gb.node_count[size_t(b)] = count;
+  gb.max_node[size_t(b)] = count > 0 ? list[count - 1] : -1;
+  double h = 0;
+  for (int32_t t = t0; t < t1; ++t) h = std::max(h, topo.tet_max_height[size_t(t)]);
+  gb.hmax[size_t(b)] = h;
+  gb.stamp[size_t(b)] = topo.tet_block_stamp[size_t(b)];
+  gb.listed[size_t(b)] = 1;
+}
+
+// The largest distance of block b's nodes from their positions at the epoch, from
+// guard_node_drift's squares (NaN if any is: the sum carries it, the maximum may not).
+double block_drift(const GuardBlocks& gb, int32_t b) {
+  const int32_t* list = gb.nodes.data() + size_t(b) * size_t(4 * kTetBlock);
+  const double* d2 = gb.drift2.data();
+  double most = 0, sum = 0;
+  for (int32_t j = 0; j < gb.node_count[size_t(b)]; ++j) {
+    const double e = d2[list[j]];
+    most = std::max(most, e);
+    sum += e;
+  }
+  return sum == sum ? std::sqrt(most) : NAN;
+}
+
+}  // namespace
+
+int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& topo, int32_t t0,
+                          int32_t t1, double max_len2, const double* x, GuardBlocks& gb,
+                          double* vol6, int32_t* out, int32_t* exact) {
+  if (!g_block_bounds.load(std::memory_order_relaxed)) {  // every determinant, as before
+    *exact = (t1 - t0 + kTetBlock - 1) / kTetBlock;
+    guard_volumes_range(tets, t0, t1, x, vol6);
+    return guard_flag_range(tets, g, t0, t1, max_len2, vol6, out);
+  }
+  const double skip_scale = guard_skip_scale(g, max_len2);
+  int32_t count = 0;
+  *exact = 0;
+  for (int32_t b0 = t0; b0 < t1; b0 += kTetBlock) {
+    const int32_t b = b0 / kTetBlock, b1 = std::min(t1, b0 + kTetBlock);
+    if (!gb.listed[size_t(b)] || gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)]) {
+      list_block(gb, topo, b, b0, b1);
+      gb.bounded[size_t(b)] = 0;
+    }
+    const bool referenced = gb.max_node[size_t(b)] < gb.ref_nodes;
+    const double drift = referenced ? block_drift(gb, b) : 0.0;
+    if (referenced && gb.bounded[size_t(b)]) {
+      // Each node has moved by at most delta since the exact look: the volume's change is at
+      // most its first order, delta x the sum of the gradients' lengths (at most twice the root
+      // of their squares' sum, by Cauchy-Schwarz), plus 3 terms of two moved edges (each
+      // 2 delta long) and one still at most L, plus one of three moved edges.
+      const double L = gb.lmax[size_t(b)], delta = drift + gb.dref[size_t(b)];
+      const double change =
+          2 * delta * gb.grad[size_t(b)] + 12 * delta * delta * L + 8 * delta * delta * delta;
+      // (1 + 1e-9) and 1e-12 (L + 2 delta)^3: the rounding of the determinants and of the bound
+      const double reach = L + 2 * delta;
+      if (gb.vmin[size_t(b)] - change * (1 + 1e-9) - 1e-12 * reach * reach * reach >
+          skip_scale * gb.hmax[size_t(b)])
+        continue;
+    }
+    ++*exact;
+    const BlockShape shape = tet_volumes6_shape(b1 - b0, tets.nodes + 4 * size_t(b0), x, vol6 + b0);
+    for (int32_t t = b0; t < b1; ++t)
+      if (!(vol6[t] > skip_scale * g.max_height[t])) out[count++] = t;
+    gb.vmin[size_t(b)] = shape.vmin;
+    gb.lmax[size_t(b)] = std::sqrt(shape.edge2);
+    gb.grad[size_t(b)] = std::sqrt(shape.grad2);
+    gb.dref[size_t(b)] = drift;
+    // a NaN anywhere (volume, edge, gradient, drift) fails the test above: looked at again
+    gb.bounded[size_t(b)] = referenced;
+  }
+  return count;
 }
 
 }  // namespace sb

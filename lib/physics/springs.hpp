@@ -1,6 +1,7 @@
 // Spring forces of eq. 5 and the quantities derived from them, as kernels over the arrays.
 #pragma once
 #include <cstdint>
+#include <vector>
 
 #include "mesh/topology.hpp"
 
@@ -109,5 +110,54 @@ int32_t guard_flag_range(TetView tets, const GuardParams& g, int32_t t0, int32_t
                          double max_len2, const double* vol6, int32_t* out);
 void guard_apply_listed(TetView tets, const GuardParams& g, const double* x, const int32_t* list,
                         int32_t count, const double* vol6, double* f);
+
+// What the pass over every tet keeps between steps so that it can pass over a block of tets
+// (kTetBlock consecutive tets) without their determinants when it can prove that none of them is
+// within reach of eq. 6. At a block's last exact look, at positions x_t, its smallest six volume
+// was vmin, each of its tets' edges from corner 0 was at most lmax long and the squared lengths of
+// the volume's gradients by its four corners summed to at most grad^2 a tet. Expanding the
+// determinant of the three edges by multilinearity and bounding each term by Hadamard's
+// inequality, corners moved by at most delta change it by at most
+// 2 grad delta + 12 lmax delta^2 + 8 delta^3 (first order: the gradients; then two and three
+// moved edges, each at most 2 delta). delta bounds how far each of the block's nodes has moved
+// since: its distance from x_ref (positions at the epoch) now plus dref (the largest such
+// distance at the exact look). So while vmin minus that change > skip_scale x hmax, with a margin
+// for rounding,
+// every tet of the block has vol6 > skip_scale x max_height and the guard would flag none: the
+// block is passed over, and the forces are the same bits as with every determinant computed.
+// The nodes of each block are listed once (again when a split relinks a corner of one of its
+// tets: Topology::tet_block_stamp). Every kGuardEpoch passes, when the tets change in number
+// (a cut, a body added) or at first, x_ref is set to the positions and every block is looked at.
+struct GuardBlocks {
+  static constexpr int32_t kEpoch = 64;
+  std::vector<double> x_ref;   // (3 x node_capacity)
+  std::vector<double> drift2;  // (node_capacity) squared distance from x_ref (guard_node_drift)
+  int32_t ref_nodes = 0;       // nodes that have an x_ref (a later node bounds nothing)
+  int32_t tets = -1;           // tet_count at the epoch (-1: none yet)
+  int32_t passes = 0;          // passes since the epoch
+  std::vector<int32_t> nodes;  // (4 kTetBlock per block) each block's distinct corner nodes
+  std::vector<int32_t> node_count, max_node;  // (blocks) how many, the largest index
+  std::vector<uint32_t> stamp;                // (blocks) Topology::tet_block_stamp when listed
+  std::vector<uint8_t> listed;                // (blocks) the list is made
+  std::vector<uint8_t> bounded;               // (blocks) vmin, lmax, grad, dref hold in this epoch
+  std::vector<double> vmin, lmax, grad, dref, hmax;  // (blocks)
+  int64_t exact_blocks = 0, skipped_blocks = 0;      // over the world's life (tests, benchmarks)
+  void reserve(int32_t node_capacity, int32_t tet_capacity);
+};
+// Whether the pass uses the bound (process-wide, for tests and benchmarks: off, every block is
+// looked at, the same bits); returns the setting before.
+bool guard_block_bounds(bool on);
+// Before a pass over every tet: a new epoch when one is due (serial; O(nodes) then, else O(1)).
+void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x);
+// The squared distances of nodes [n0, n1) from x_ref, for guard_flag_blocks (node chunks in
+// parallel, before it).
+void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x);
+// guard_flag_range over the blocks of [t0, t1) (t0 a multiple of kTetBlock, tets of the whole
+// topology: ids NULL): the same entries in the same order, vol6 written for the blocks looked at
+// (the only ones whose tets can be listed). Blocks of one range are the range's alone, so ranges
+// run in parallel. Returns how many entries; *exact the blocks looked at.
+int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& topo, int32_t t0,
+                          int32_t t1, double max_len2, const double* x, GuardBlocks& gb,
+                          double* vol6, int32_t* out, int32_t* exact);
 
 }  // namespace sb

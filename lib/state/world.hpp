@@ -127,6 +127,7 @@ struct sb_world {
   // The threads of def.threads (core/step.cpp splits the pass over every node among them).
   std::unique_ptr<sb::WorkerPool> pool = std::make_unique<sb::WorkerPool>();
   sb::ContactMarks contact;
+  sb::GuardBlocks guard_blocks;   // what the inversion guard's pass over every tet keeps
   sb::FragmentContact fragments;  // fragment contact's labels, broad phase and grid
   sb::CutWork cut_work;           // a cut's lists (fracture/cut.cpp)
   // (tets) union-find for sb_world_fragment_count: a query of a const world, never allocating.
