@@ -64,17 +64,21 @@ __attribute__((target("avx2"))) double spring_pass_avx2(int32_t n, const int32_t
   const __m256d vlim2 = _mm256_set1_pd(o.lim2);
   const __m256d vku = _mm256_xor_pd(_mm256_set1_pd(ku), sign);  // -ku, exactly
   int32_t s = 0;
+  // (x, y, z) of a node in one masked load, which reads nothing past z: no padding needed
+  const __m256i xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
   for (; s + 4 <= n; s += 4) {
-    double d[3][4];
+    __m256d e[4];  // (x_a - x_b, y_a - y_b, z_a - z_b, 0) of each spring
     for (int j = 0; j < 4; ++j) {
       const int32_t a = ends[2 * (s + j)], b = ends[2 * (s + j) + 1];
-      d[0][j] = x[3 * a] - x[3 * b];
-      d[1][j] = x[3 * a + 1] - x[3 * b + 1];
-      d[2][j] = x[3 * a + 2] - x[3 * b + 2];
+      e[j] = _mm256_sub_pd(_mm256_maskload_pd(x + 3 * size_t(a), xyz),
+                           _mm256_maskload_pd(x + 3 * size_t(b), xyz));
     }
-    const __m256d dx = _mm256_set_pd(d[0][3], d[0][2], d[0][1], d[0][0]);
-    const __m256d dy = _mm256_set_pd(d[1][3], d[1][2], d[1][1], d[1][0]);
-    const __m256d dz = _mm256_set_pd(d[2][3], d[2][2], d[2][1], d[2][0]);
+    // transposed: dx, dy, dz of the four springs
+    const __m256d lo01 = _mm256_unpacklo_pd(e[0], e[1]), hi01 = _mm256_unpackhi_pd(e[0], e[1]);
+    const __m256d lo23 = _mm256_unpacklo_pd(e[2], e[3]), hi23 = _mm256_unpackhi_pd(e[2], e[3]);
+    const __m256d dx = _mm256_permute2f128_pd(lo01, lo23, 0x20);
+    const __m256d dy = _mm256_permute2f128_pd(hi01, hi23, 0x20);
+    const __m256d dz = _mm256_permute2f128_pd(lo01, lo23, 0x31);
     const __m256d len2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
                                        _mm256_mul_pd(dz, dz));
     const __m256d len = _mm256_sqrt_pd(len2);
@@ -84,15 +88,12 @@ __attribute__((target("avx2"))) double spring_pass_avx2(int32_t n, const int32_t
     const __m256d vk = Uniform ? vku : _mm256_xor_pd(_mm256_loadu_pd(k + s), sign);  // -k
     const __m256d raw = _mm256_div_pd(_mm256_mul_pd(vk, _mm256_sub_pd(len, r)), safe_len);
     const __m256d scale = _mm256_and_pd(raw, positive);
-    // (fx, fy, fz) of four springs transposed into four (x, y, z, 0) blocks
-    const __m256d fx = _mm256_mul_pd(scale, dx), fy = _mm256_mul_pd(scale, dy),
-                  fz = _mm256_mul_pd(scale, dz);
-    const __m256d xy_lo = _mm256_unpacklo_pd(fx, fy), xy_hi = _mm256_unpackhi_pd(fx, fy);
-    const __m256d z0_lo = _mm256_unpacklo_pd(fz, zero), z0_hi = _mm256_unpackhi_pd(fz, zero);
-    _mm256_store_pd(o.F + 4 * s, _mm256_permute2f128_pd(xy_lo, z0_lo, 0x20));
-    _mm256_store_pd(o.F + 4 * s + 4, _mm256_permute2f128_pd(xy_hi, z0_hi, 0x20));
-    _mm256_store_pd(o.F + 4 * s + 8, _mm256_permute2f128_pd(xy_lo, z0_lo, 0x31));
-    _mm256_store_pd(o.F + 4 * s + 12, _mm256_permute2f128_pd(xy_hi, z0_hi, 0x31));
+    // each spring's (fx, fy, fz, 0): its scale times its (dx, dy, dz, 0), the same products (a
+    // scale that is not finite cannot be: it comes from a finite state or the step is undone)
+    _mm256_store_pd(o.F + 4 * s, _mm256_mul_pd(_mm256_permute4x64_pd(scale, 0x00), e[0]));
+    _mm256_store_pd(o.F + 4 * s + 4, _mm256_mul_pd(_mm256_permute4x64_pd(scale, 0x55), e[1]));
+    _mm256_store_pd(o.F + 4 * s + 8, _mm256_mul_pd(_mm256_permute4x64_pd(scale, 0xAA), e[2]));
+    _mm256_store_pd(o.F + 4 * s + 12, _mm256_mul_pd(_mm256_permute4x64_pd(scale, 0xFF), e[3]));
     const int stretched = _mm256_movemask_pd(
         _mm256_cmp_pd(len2, _mm256_mul_pd(_mm256_mul_pd(vlim2, r), r), _CMP_GT_OQ));
     if (stretched) {
