@@ -151,6 +151,7 @@ void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
 }
 
 static_assert(kTetChunk % kTetBlock == 0, "a chunk of tets holds whole blocks (GuardBlocks)");
+static_assert(kNodeChunk % GuardBlocks::kDriftChunk == 0, "node chunks hold whole drift chunks");
 
 int32_t chunks_of(int32_t count, int32_t chunk) {
   return (count + chunk - 1) / chunk;

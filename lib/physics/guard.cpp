@@ -318,6 +318,9 @@ void GuardBlocks::reserve(int32_t node_capacity, int32_t tet_capacity) {
   const size_t blocks = size_t(tet_capacity / kTetBlock) + 1;
   x_ref.resize(size_t(3) * size_t(node_capacity), 0.0);
   drift2.resize(size_t(node_capacity), 0.0);
+  chunk_drift2.resize(size_t(node_capacity / kDriftChunk) + 1, 0.0);
+  block_chunks.resize(blocks * size_t(kChunksPerBlock), 0);
+  block_chunk_count.resize(blocks, 0);
   nodes.resize(blocks * size_t(4 * kTetBlock), 0);
   for (auto* a : {&node_count, &max_node}) a->resize(blocks, 0);
   stamp.resize(blocks, 0);
@@ -352,10 +355,18 @@ void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x) 
   const double* __restrict r = gb.x_ref.data();
   double* __restrict d2 = gb.drift2.data();
   n1 = std::min(n1, gb.ref_nodes);
-  for (int32_t i = n0; i < n1; ++i) {
-    const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
-                 dz = x[3 * i + 2] - r[3 * i + 2];
-    d2[i] = dx * dx + dy * dy + dz * dz;
+  for (int32_t c0 = n0; c0 < n1; c0 += GuardBlocks::kDriftChunk) {
+    const int32_t c1 = std::min(n1, c0 + GuardBlocks::kDriftChunk);
+    double most = 0, sum = 0;
+    for (int32_t i = c0; i < c1; ++i) {
+      const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
+                   dz = x[3 * i + 2] - r[3 * i + 2];
+      const double e = dx * dx + dy * dy + dz * dz;
+      d2[i] = e;
+      most = std::max(most, e);
+      sum += e;  // (carries a NaN, which the maximum may drop)
+    }
+    gb.chunk_drift2[size_t(c0 / GuardBlocks::kDriftChunk)] = sum == sum ? most : NAN;
   }
 }
 
@@ -370,6 +381,18 @@ void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, in
   const int32_t count = int32_t(std::unique(list, list + corners) - list);
   gb.node_count[size_t(b)] = count;
   gb.max_node[size_t(b)] = count > 0 ? list[count - 1] : -1;
+  // the chunks of guard_node_drift its nodes are in, if few (0: too many for the coarse bound)
+  int32_t* chunks = gb.block_chunks.data() + size_t(b) * GuardBlocks::kChunksPerBlock;
+  int32_t distinct = 0;
+  for (int32_t j = 0; j < count && distinct >= 0; ++j) {
+    const int32_t c = list[j] / GuardBlocks::kDriftChunk;
+    if (distinct > 0 && chunks[distinct - 1] == c) continue;
+    if (distinct == GuardBlocks::kChunksPerBlock)
+      distinct = -1;
+    else
+      chunks[distinct++] = c;
+  }
+  gb.block_chunk_count[size_t(b)] = uint8_t(std::max(distinct, 0));
   double h = 0;
   for (int32_t t = t0; t < t1; ++t) h = std::max(h, topo.tet_max_height[size_t(t)]);
   gb.hmax[size_t(b)] = h;
@@ -411,21 +434,34 @@ int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& to
       gb.bounded[size_t(b)] = 0;
     }
     const bool referenced = gb.max_node[size_t(b)] < gb.ref_nodes;
-    const double drift = referenced ? block_drift(gb, b) : 0.0;
-    if (referenced && gb.bounded[size_t(b)]) {
-      // Each node has moved by at most delta since the exact look: the volume's change is at
-      // most its first order, delta x the sum of the gradients' lengths (at most twice the root
-      // of their squares' sum, by Cauchy-Schwarz), plus 3 terms of two moved edges (each
-      // 2 delta long) and one still at most L, plus one of three moved edges.
+    // Whether no tet of the block can be flagged when its nodes are at most `drift` from x_ref.
+    // Each has then moved by at most delta since the exact look: the volume's change is at most
+    // its first order, delta x the sum of the gradients' lengths (at most twice the root of their
+    // squares' sum, by Cauchy-Schwarz), plus 3 terms of two moved edges (each 2 delta long) and
+    // one still at most L, plus one of three moved edges.
+    const auto passed_over = [&](double drift) {
       const double L = gb.lmax[size_t(b)], delta = drift + gb.dref[size_t(b)];
       const double change =
           2 * delta * gb.grad[size_t(b)] + 12 * delta * delta * L + 8 * delta * delta * delta;
       // (1 + 1e-9) and 1e-12 (L + 2 delta)^3: the rounding of the determinants and of the bound
       const double reach = L + 2 * delta;
-      if (gb.vmin[size_t(b)] - change * (1 + 1e-9) - 1e-12 * reach * reach * reach >
-          skip_scale * gb.hmax[size_t(b)])
-        continue;
+      return gb.vmin[size_t(b)] - change * (1 + 1e-9) - 1e-12 * reach * reach * reach >
+             skip_scale * gb.hmax[size_t(b)];
+    };
+    if (referenced && gb.bounded[size_t(b)]) {
+      // First the farthest any node of the block's chunks has gone (no walk of its nodes), which
+      // passes over most of a body at rest; then the block's own nodes.
+      const int32_t* chunks = gb.block_chunks.data() + size_t(b) * GuardBlocks::kChunksPerBlock;
+      const int32_t nc = gb.block_chunk_count[size_t(b)];
+      double coarse2 = nc > 0 ? 0.0 : NAN;
+      for (int32_t j = 0; j < nc; ++j) {
+        const double c2 = gb.chunk_drift2[size_t(chunks[j])];
+        coarse2 = c2 > coarse2 || c2 != c2 ? c2 : coarse2;
+      }
+      if (passed_over(std::sqrt(coarse2))) continue;
     }
+    const double drift = referenced ? block_drift(gb, b) : 0.0;
+    if (referenced && gb.bounded[size_t(b)] && passed_over(drift)) continue;
     ++*exact;
     const BlockShape shape = tet_volumes6_shape(b1 - b0, tets.nodes + 4 * size_t(b0), x, vol6 + b0);
     for (int32_t t = b0; t < b1; ++t)

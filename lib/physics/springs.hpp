@@ -132,9 +132,16 @@ struct GuardBlocks {
   static constexpr int32_t kEpoch = 64;
   std::vector<double> x_ref;   // (3 x node_capacity)
   std::vector<double> drift2;  // (node_capacity) squared distance from x_ref (guard_node_drift)
-  int32_t ref_nodes = 0;       // nodes that have an x_ref (a later node bounds nothing)
-  int32_t tets = -1;           // tet_count at the epoch (-1: none yet)
-  int32_t passes = 0;          // passes since the epoch
+  // The largest drift2 of each chunk of kDriftChunk nodes, and the (at most kChunksPerBlock)
+  // chunks each block's nodes are in (a count of 0: more), a coarser bound that needs no walk of
+  // the block's nodes.
+  static constexpr int32_t kDriftChunk = 512, kChunksPerBlock = 4;
+  std::vector<double> chunk_drift2;        // (node_capacity / kDriftChunk + 1)
+  std::vector<int32_t> block_chunks;       // (kChunksPerBlock per block)
+  std::vector<uint8_t> block_chunk_count;  // (blocks)
+  int32_t ref_nodes = 0;                   // nodes that have an x_ref (a later node bounds nothing)
+  int32_t tets = -1;                       // tet_count at the epoch (-1: none yet)
+  int32_t passes = 0;                      // passes since the epoch
   std::vector<int32_t> nodes;  // (4 kTetBlock per block) each block's distinct corner nodes
   std::vector<int32_t> node_count, max_node;  // (blocks) how many, the largest index
   std::vector<uint32_t> stamp;                // (blocks) Topology::tet_block_stamp when listed
@@ -149,8 +156,8 @@ struct GuardBlocks {
 bool guard_block_bounds(bool on);
 // Before a pass over every tet: a new epoch when one is due (serial; O(nodes) then, else O(1)).
 void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x);
-// The squared distances of nodes [n0, n1) from x_ref, for guard_flag_blocks (node chunks in
-// parallel, before it).
+// The squared distances of nodes [n0, n1) from x_ref and their chunks' largest, for
+// guard_flag_blocks (n0 a multiple of kDriftChunk; node chunks in parallel, before it).
 void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x);
 // guard_flag_range over the blocks of [t0, t1) (t0 a multiple of kTetBlock, tets of the whole
 // topology: ids NULL): the same entries in the same order, vol6 written for the blocks looked at
