@@ -78,6 +78,39 @@ static void test_press_same_bits(void**) {
   }
 }
 
+// With sleeping, steps over every node (the bound) alternate with steps over the awake set
+// (every listed tet's determinant): the same bits as without the bound, where the awake-set
+// pass runs a few steps (3e-5 m/s) and most of them (1e-3).
+static void test_sleeping_same_bits(void**) {
+  for (double speed : {3e-5, 1e-3}) {
+    sb_world_def def = sb_default_world_def();
+    def.fracture = 1;
+    def.sleep_speed = speed;
+    Pair p{sbt::paper_world(def), sbt::paper_world(def)};
+    sb_tool_def t = sb_default_tool_def();
+    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.05 + t.radius;
+    int32_t a = -1, b = -1;
+    SB_CHECK(sb_tool_create(p.on, &t, &a));
+    SB_CHECK(sb_tool_create(p.off, &t, &b));
+    int awake_passes = 0;
+    for (int k = 1; k <= 400; ++k) {
+      sb_pose pose = t.pose;
+      pose.position[2] -= 0.0002 * std::min(k, 90);
+      SB_CHECK(sb_tool_set_pose(p.on, a, &pose));
+      SB_CHECK(sb_tool_set_pose(p.off, b, &pose));
+      p.step();
+      p.assert_same();
+      awake_passes += p.on->awake_pass;
+    }
+    print_message("sleep_speed %g: %d awake-set passes, %lld blocks passed over\n", speed,
+                  awake_passes, (long long)blocks_passed_over(p.on));
+    assert_true(awake_passes > 20);  // (measured: 25 at 3e-5, 390 at 1e-3)
+    assert_true(blocks_passed_over(p.on) > 0);
+    sb_world_destroy(p.on);
+    sb_world_destroy(p.off);
+  }
+}
+
 // A body at rest: after the first exact look every block is passed over. Then one node far from
 // everything is moved by hand (sb_world_set_state) into its tets, deep enough for eq. 6: the
 // next step looks at its block and the guard pushes, as without the bound.
@@ -219,7 +252,8 @@ static void test_volume_change_bound(void**) {
 
 int main() {
   const CMUnitTest tests[] = {
-      cmocka_unit_test(test_press_same_bits), cmocka_unit_test(test_node_moved_by_hand),
-      cmocka_unit_test(test_cuts_same_bits), cmocka_unit_test(test_volume_change_bound)};
+      cmocka_unit_test(test_press_same_bits), cmocka_unit_test(test_sleeping_same_bits),
+      cmocka_unit_test(test_node_moved_by_hand), cmocka_unit_test(test_cuts_same_bits),
+      cmocka_unit_test(test_volume_change_bound)};
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
