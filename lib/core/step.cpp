@@ -146,8 +146,8 @@ void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
   }
   const int32_t k = c - p.node_chunks, t0 = k * kTetChunk;
   p.flagged_counts[k] =
-      guard_flag_blocks(p.tets, p.guard, *p.topo, t0, std::min(p.tets.count, t0 + kTetChunk),
-                        p.max_len2, p.x, *p.blocks, p.vol6, p.flagged + t0, &p.exact_counts[k]);
+      guard_flag_blocks(p.tets, p.guard, t0, std::min(p.tets.count, t0 + kTetChunk), p.max_len2,
+                        p.x, *p.blocks, p.vol6, p.flagged + t0, &p.exact_counts[k]);
 }
 
 static_assert(kTetChunk % kTetBlock == 0, "a chunk of tets holds whole blocks (GuardBlocks)");

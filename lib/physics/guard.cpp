@@ -317,6 +317,7 @@ bool guard_block_bounds(bool on) {
 void GuardBlocks::reserve(int32_t node_capacity, int32_t tet_capacity) {
   const size_t blocks = size_t(tet_capacity / kTetBlock) + 1;
   x_ref.resize(size_t(3) * size_t(node_capacity), 0.0);
+  seen.resize(size_t(node_capacity), 0);
   drift2.resize(size_t(node_capacity), 0.0);
   chunk_drift2.resize(size_t(node_capacity / kDriftChunk) + 1, 0.0);
   block_chunks.resize(blocks * size_t(kChunksPerBlock), 0);
@@ -330,13 +331,22 @@ void GuardBlocks::reserve(int32_t node_capacity, int32_t tet_capacity) {
   tets = -1;  // a body was added: a new epoch, every block listed again
 }
 
+namespace {
+void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, int32_t t1);
+}  // namespace
+
 void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x) {
   const bool recount = gb.tets != topo.tet_count;
+  const int32_t blocks = (topo.tet_count + kTetBlock - 1) / kTetBlock;
   if (!recount && gb.passes < GuardBlocks::kEpoch) {
     ++gb.passes;
+    // The blocks a split relinked list their nodes again, here on one thread (the stamps of the
+    // nodes' pass are shared).
+    for (int32_t b = 0; b < blocks; ++b)
+      if (gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)] || !gb.listed[size_t(b)])
+        list_block(gb, topo, b, b * kTetBlock, std::min(topo.tet_count, (b + 1) * kTetBlock));
     return;
   }
-  const int32_t blocks = (topo.tet_count + kTetBlock - 1) / kTetBlock;
   if (recount) {
     // The blocks from the first one whose tets changed in number are listed again (a cut appends
     // copies at the end; a body added, or undone, too).
@@ -347,6 +357,9 @@ void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x) 
   gb.ref_nodes = topo.node_count;
   gb.tets = topo.tet_count;
   gb.passes = 1;
+  for (int32_t b = 0; b < blocks; ++b)
+    if (gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)] || !gb.listed[size_t(b)])
+      list_block(gb, topo, b, b * kTetBlock, std::min(topo.tet_count, (b + 1) * kTetBlock));
   std::memset(gb.bounded.data(), 0, size_t(blocks));
 }
 
@@ -375,18 +388,26 @@ namespace {
 // Lists block b's distinct corner nodes (sorted) and its largest rest height.
 void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, int32_t t1) {
   int32_t* list = gb.nodes.data() + size_t(b) * size_t(4 * kTetBlock);
-  const int32_t corners = 4 * (t1 - t0);
-  std::memcpy(list, topo.tet_nodes.data() + 4 * size_t(t0), sizeof(int32_t) * size_t(corners));
-  std::sort(list, list + corners);
-  const int32_t count = int32_t(std::unique(list, list + corners) - list);
+  // distinct by a stamp per node (one pass, no sort); the order is the corners' first sight
+  const uint32_t mark = ++gb.seen_mark;
+  if (mark == 0) std::fill(gb.seen.begin(), gb.seen.end(), 0u), gb.seen_mark = 1;
+  int32_t count = 0, most = -1;
+  const int32_t* corners = topo.tet_nodes.data() + 4 * size_t(t0);
+  for (int32_t c = 0; c < 4 * (t1 - t0); ++c) {
+    const int32_t n = corners[c];
+    if (gb.seen[size_t(n)] == gb.seen_mark) continue;
+    gb.seen[size_t(n)] = gb.seen_mark;
+    list[count++] = n;
+    most = std::max(most, n);
+  }
   gb.node_count[size_t(b)] = count;
-  gb.max_node[size_t(b)] = count > 0 ? list[count - 1] : -1;
+  gb.max_node[size_t(b)] = most;
   // the chunks of guard_node_drift its nodes are in, if few (0: too many for the coarse bound)
   int32_t* chunks = gb.block_chunks.data() + size_t(b) * GuardBlocks::kChunksPerBlock;
   int32_t distinct = 0;
   for (int32_t j = 0; j < count && distinct >= 0; ++j) {
     const int32_t c = list[j] / GuardBlocks::kDriftChunk;
-    if (distinct > 0 && chunks[distinct - 1] == c) continue;
+    if (std::find(chunks, chunks + distinct, c) != chunks + distinct) continue;
     if (distinct == GuardBlocks::kChunksPerBlock)
       distinct = -1;
     else
@@ -398,6 +419,7 @@ void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, in
   gb.hmax[size_t(b)] = h;
   gb.stamp[size_t(b)] = topo.tet_block_stamp[size_t(b)];
   gb.listed[size_t(b)] = 1;
+  gb.bounded[size_t(b)] = 0;
 }
 
 // The largest distance of block b's nodes from their positions at the epoch, from
@@ -416,9 +438,9 @@ double block_drift(const GuardBlocks& gb, int32_t b) {
 
 }  // namespace
 
-int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& topo, int32_t t0,
-                          int32_t t1, double max_len2, const double* x, GuardBlocks& gb,
-                          double* vol6, int32_t* out, int32_t* exact) {
+int32_t guard_flag_blocks(TetView tets, const GuardParams& g, int32_t t0, int32_t t1,
+                          double max_len2, const double* x, GuardBlocks& gb, double* vol6,
+                          int32_t* out, int32_t* exact) {
   if (!g_block_bounds.load(std::memory_order_relaxed)) {  // every determinant, as before
     *exact = (t1 - t0 + kTetBlock - 1) / kTetBlock;
     guard_volumes_range(tets, t0, t1, x, vol6);
@@ -429,10 +451,6 @@ int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& to
   *exact = 0;
   for (int32_t b0 = t0; b0 < t1; b0 += kTetBlock) {
     const int32_t b = b0 / kTetBlock, b1 = std::min(t1, b0 + kTetBlock);
-    if (!gb.listed[size_t(b)] || gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)]) {
-      list_block(gb, topo, b, b0, b1);
-      gb.bounded[size_t(b)] = 0;
-    }
     const bool referenced = gb.max_node[size_t(b)] < gb.ref_nodes;
     // Whether no tet of the block can be flagged when its nodes are at most `drift` from x_ref.
     // Each has then moved by at most delta since the exact look: the volume's change is at most

@@ -132,6 +132,8 @@ struct GuardBlocks {
   static constexpr int32_t kEpoch = 64;
   std::vector<double> x_ref;   // (3 x node_capacity)
   std::vector<double> drift2;  // (node_capacity) squared distance from x_ref (guard_node_drift)
+  std::vector<uint32_t> seen;  // (node_capacity) a block's listing, by stamp
+  uint32_t seen_mark = 0;
   // The largest drift2 of each chunk of kDriftChunk nodes, and the (at most kChunksPerBlock)
   // chunks each block's nodes are in (a count of 0: more), a coarser bound that needs no walk of
   // the block's nodes.
@@ -154,7 +156,8 @@ struct GuardBlocks {
 // Whether the pass uses the bound (process-wide, for tests and benchmarks: off, every block is
 // looked at, the same bits); returns the setting before.
 bool guard_block_bounds(bool on);
-// Before a pass over every tet: a new epoch when one is due (serial; O(nodes) then, else O(1)).
+// Before a pass over every tet: a new epoch when one is due (serial; O(nodes) then), and the
+// blocks whose tets a split relinked listed again (O(blocks) to find them).
 void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x);
 // The squared distances of nodes [n0, n1) from x_ref and their chunks' largest, for
 // guard_flag_blocks (n0 a multiple of kDriftChunk; node chunks in parallel, before it).
@@ -163,8 +166,8 @@ void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x);
 // topology: ids NULL): the same entries in the same order, vol6 written for the blocks looked at
 // (the only ones whose tets can be listed). Blocks of one range are the range's alone, so ranges
 // run in parallel. Returns how many entries; *exact the blocks looked at.
-int32_t guard_flag_blocks(TetView tets, const GuardParams& g, const Topology& topo, int32_t t0,
-                          int32_t t1, double max_len2, const double* x, GuardBlocks& gb,
-                          double* vol6, int32_t* out, int32_t* exact);
+int32_t guard_flag_blocks(TetView tets, const GuardParams& g, int32_t t0, int32_t t1,
+                          double max_len2, const double* x, GuardBlocks& gb, double* vol6,
+                          int32_t* out, int32_t* exact);
 
 }  // namespace sb
