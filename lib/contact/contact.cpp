@@ -2,6 +2,7 @@
 
 #include <ccd/ccd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 
@@ -110,6 +111,29 @@ int32_t contact_broad_phase_range(const SweptTool& tool, int32_t n0, int32_t n1,
   for (int32_t i = n0; i < n1; ++i)
     if (!anchored[i] && may_reach(tool, x0, x1, i)) out[count++] = i;
   return count;
+}
+
+namespace {
+std::atomic<bool> g_box_skipping{true};
+}  // namespace
+
+bool contact_box_skipping(bool on) {
+  return g_box_skipping.exchange(on);
+}
+
+bool contact_box_out_of_reach(const SweptTool& tool, const NodeBox& box) {
+  if (!g_box_skipping.load(std::memory_order_relaxed)) return false;
+  if (box.lo[0] > box.hi[0]) return true;  // no free node
+  // |x1 - c| >= the box's distance from c for each node in it; may_reach needs
+  // |x1 - c| <= reach + |x1 - x0| <= reach + sqrt(motion2).
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double c = tool.cb[k];
+    const double gap = c < box.lo[k] ? box.lo[k] - c : c > box.hi[k] ? c - box.hi[k] : 0.0;
+    d2 += gap * gap;
+  }
+  const double reach = (tool.reach + std::sqrt(box.motion2)) * (1 + 1e-9) + 1e-300;
+  return d2 > reach * reach;  // (false for NaN)
 }
 
 int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,

@@ -4,6 +4,7 @@
 
 #include "contact/shapes.hpp"
 #include "mesh/topology.hpp"
+#include "physics/integrators.hpp"
 #include "softbreak/softbreak.h"
 
 namespace sb {
@@ -38,6 +39,12 @@ SweptTool swept_tool(const Shape& shape, const sb_pose& pa, const sb_pose& pb, d
 int32_t contact_broad_phase_range(const SweptTool& tool, int32_t n0, int32_t n1,
                                   const uint8_t* anchored, const double* x0, const double* x1,
                                   int32_t* out);
+// Whether no node of a range whose free nodes ended the substep in box (physics/
+// integrators.hpp) can pass the broad phase: the box is farther from the tool's centre than
+// tool.reach plus the farthest any of them moved, with a margin for rounding, so that the
+// range's list would be empty. False for a NaN box. Process-wide switch for tests: off, never.
+bool contact_box_out_of_reach(const SweptTool& tool, const NodeBox& box);
+bool contact_box_skipping(bool on);  // returns the setting before
 // The same test over the n nodes listed (the awake set), in their order.
 int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,
                                  const double* x0, const double* x1, int32_t* out);

@@ -20,20 +20,32 @@ struct BroadPhase {
   const double *x0, *x1;
   int32_t nodes;
   int32_t* out;
-  int32_t* counts;  // (chunks)
+  int32_t* counts;       // (chunks)
+  const NodeBox* boxes;  // (chunks) where the chunks' free nodes are, or NULL
+  uint8_t* passed;       // (chunks) 1: passed over by its box
 };
 
 void broad_phase_job(void* ctx, int32_t c) {
   BroadPhase& p = *static_cast<BroadPhase*>(ctx);
   const int32_t n0 = c * kNodeChunk, n1 = std::min(p.nodes, n0 + kNodeChunk);
+  // a chunk no node of which can reach the tool lists nothing: passed over (the same list)
+  p.passed[c] = p.boxes && contact_box_out_of_reach(*p.tool, p.boxes[c]);
+  if (p.passed[c]) {
+    p.counts[c] = 0;
+    return;
+  }
   p.counts[c] = contact_broad_phase_range(*p.tool, n0, n1, p.fixed, p.x0, p.x1, p.out + n0);
 }
 
+// boxes: the integrator's boxes of the node chunks while x1 is still its output (for the first
+// tool: a tool's contact moves nodes), else NULL.
 int32_t broad_phase_all_nodes(sb_world* w, const SweptTool& st, const double* x0, const double* x1,
-                              int32_t* out, int32_t* counts) {
+                              int32_t* out, int32_t* counts, const NodeBox* boxes,
+                              uint8_t* passed) {
   const int32_t nodes = w->topo.node_count, chunks = (nodes + kNodeChunk - 1) / kNodeChunk;
-  BroadPhase p{&st, w->fixed.data(), x0, x1, nodes, out, counts};
+  BroadPhase p{&st, w->fixed.data(), x0, x1, nodes, out, counts, boxes, passed};
   w->pool->run(chunks, broad_phase_job, &p);
+  for (int32_t c = 0; c < chunks; ++c) w->contact.chunks_passed_over += passed[c];
   return join_chunk_lists(out, chunks, kNodeChunk, counts);
 }
 
@@ -58,13 +70,15 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
   int32_t* held = w->scratch.take<int32_t>(n);
   double* normals = w->scratch.take<double>(3 * n);
   int32_t* chunk_counts = w->scratch.take<int32_t>(n / kNodeChunk + 1);
-  if (!candidates || !held || !normals || !chunk_counts) {
+  uint8_t* chunk_passed = w->scratch.take<uint8_t>(n / kNodeChunk + 1);
+  if (!candidates || !held || !normals || !chunk_counts || !chunk_passed) {
     check.scratch = false;
     return check;
   }
   // Within this distance of the surface a node counts as touching the tool (a twentieth of a
   // cell: nodes held in the last step sit on the surface up to rounding).
   const double touch = 0.05 * w->median_edge, touch2 = touch * touch;
+  bool integrated_x1 = w->node_boxes_valid;  // x1 as the integrator left it, its boxes valid
   for (Tool& tool : w->tools) {
     if (!tool.alive) continue;
     tool.force[0] = tool.force[1] = tool.force[2] = 0;
@@ -88,7 +102,9 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
     const int32_t near =
         w->awake_pass
             ? contact_broad_phase_list(st, w->awake.data(), w->awake_count, x0, x1, candidates)
-            : broad_phase_all_nodes(w, st, x0, x1, candidates, chunk_counts);
+            : broad_phase_all_nodes(w, st, x0, x1, candidates, chunk_counts,
+                                    integrated_x1 ? w->node_boxes.data() : nullptr, chunk_passed);
+    integrated_x1 = false;  // the tool's contact may move nodes below
     int32_t count = contact_project_nodes(st, touch2, candidates, near, x0, x1, v1, held, normals);
     if (tool_uses_tets(w, tool)) {
       if (scratch.mark == INT32_MAX) {  // wrap: clear the marks once every 2^31 uses

@@ -257,6 +257,7 @@ struct IntegratePass {
   const uint8_t* fixed;
   double *x1, *v1;
   StepSums* sums;  // (chunks)
+  NodeBox* boxes;  // (chunks) where each chunk's free nodes ended (contact passes over far ones)
 };
 
 void integrate_job(void* ctx, int32_t c) {
@@ -265,7 +266,7 @@ void integrate_job(void* ctx, int32_t c) {
   const size_t i3 = 3 * size_t(n0);
   p.sums[c] =
       integrate_explicit(p.method, n, p.coef + kCoefPerNode * size_t(n0), p.mass + n0, p.fixed + n0,
-                         p.g, p.x0 + i3, p.v0 + i3, p.f + i3, p.x1 + i3, p.v1 + i3);
+                         p.g, p.x0 + i3, p.v0 + i3, p.f + i3, p.x1 + i3, p.v1 + i3, &p.boxes[c]);
 }
 
 // Stage 2: the integrator, from (x0, v0) into (x1, v1); implicit Euler's Jacobian and CG vectors
@@ -273,6 +274,7 @@ void integrate_job(void* ctx, int32_t c) {
 bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, double* x1,
                      double* v1, StepSums* sums) {
   const Topology& topo = w->topo;
+  w->node_boxes_valid = false;  // (set by the explicit pass over every node)
   if (w->def.integrator == SB_INTEGRATOR_IMPLICIT_EULER) {
     const ScratchScope scope(w->scratch);
     const size_t n3 = 3 * size_t(topo.node_capacity);
@@ -319,9 +321,11 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
                   w->fixed.data(),
                   x1,
                   v1,
-                  w->scratch.take<StepSums>(size_t(chunks) + 1)};
+                  w->scratch.take<StepSums>(size_t(chunks) + 1),
+                  w->node_boxes.data()};
   if (!p.sums) return false;
   w->pool->run(chunks, integrate_job, &p);
+  w->node_boxes_valid = true;
   *sums = StepSums{};
   for (int32_t c = 0; c < chunks; ++c) {
     sums->kinetic += p.sums[c].kinetic;

@@ -81,12 +81,12 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   const size_t chunks = s / kSpringChunk + t / kTetChunk + 2;
   const size_t node_chunks = size_t(nodes) / kNodeChunk + 1;
   const size_t forces = A::need<double>(4 * s) + A::need<double>(t) + A::need<int32_t>(t) +
-                        2 * A::need<int32_t>(chunks) + A::need<double>(chunks) +
+                        3 * A::need<int32_t>(chunks) + A::need<double>(chunks) +
                         A::need<int32_t>(chunks + node_chunks);
   const size_t integrate = A::need<StepSums>(size_t(nodes) / kNodeChunk + 1);
   const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
   const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3) +
-                         A::need<int32_t>(size_t(nodes) / kNodeChunk + 1);
+                         A::need<int32_t>(node_chunks) + A::need<uint8_t>(node_chunks);
   const size_t blade = A::need<int32_t>(t);  // the tets a blade cuts (core/blade_stage.hpp)
   return whole_step +
          std::max(std::max(std::max(forces, integrate), std::max(implicit, contact)), blade);
@@ -201,6 +201,7 @@ sb_status world_add_mesh(sb_world* w, MeshData& mesh, const char* what) {
     w->coef.resize(size_t(kCoefPerNode) * size_t(node_cap), 0.0);
     w->contact.tet_mark.resize(size_t(tet_cap), 0);
     w->guard_blocks.reserve(node_cap, tet_cap);
+    w->node_boxes.resize(size_t(node_cap / kNodeChunk) + 1);
     w->fragments.reserve(node_cap, tet_cap);
     w->query_scratch.resize(size_t(tet_cap), 0);
     w->scratch.reserve(step_scratch_bytes(node_cap, spring_cap, tet_cap));

@@ -1,6 +1,7 @@
 #include "physics/integrators.hpp"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 
 namespace sb {
@@ -65,9 +66,11 @@ inline void explicit_node(bool symplectic, int32_t i, const double* c, double m,
 StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* coef,
                             const double* mass, const uint8_t* anchored, const double g[3],
                             const double* x0, const double* v0, const double* f, double* x1,
-                            double* v1) {
+                            double* v1, NodeBox* box) {
   StepSums sums;
   const bool symplectic = method == SB_INTEGRATOR_SYMPLECTIC_EULER;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  double motion2 = 0, sum = 0;
   for (int32_t i = 0; i < nodes; ++i) {
     if (anchored[i]) {
       for (int d = 0; d < 3; ++d) {
@@ -78,6 +81,24 @@ StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* c
       continue;
     }
     explicit_node(symplectic, i, coef + kCoefPerNode * i, mass[i], g, x0, v0, f, x1, v1, sums);
+    if (!box) continue;
+    double m2 = 0;
+    for (int d = 0; d < 3; ++d) {
+      const double p = x1[3 * i + d], dp = p - x0[3 * i + d];
+      lo[d] = std::min(lo[d], p);
+      hi[d] = std::max(hi[d], p);
+      m2 += dp * dp;
+    }
+    motion2 = std::max(motion2, m2);
+    sum += m2;  // (carries a NaN, which min and max may drop)
+  }
+  if (box) {
+    const bool finite = std::isfinite(sum);
+    for (int d = 0; d < 3; ++d) {
+      box->lo[d] = finite ? lo[d] : NAN;
+      box->hi[d] = finite ? hi[d] : NAN;
+    }
+    box->motion2 = finite ? motion2 : NAN;
   }
   return sums;
 }

@@ -25,11 +25,21 @@ struct StepSums {
   double checksum = 0;  // sum of every x1 and v1 component: not finite iff some value is not
 };
 
-// Explicit methods (exponential, symplectic Euler) with gravity g added as m g.
+// Where the free nodes of a range ended a substep: the box around their x1 and the largest
+// squared distance one moved (x1 - x0), so that contact can pass over a range no tool can reach
+// (contact/contact.hpp, contact_box_out_of_reach). Empty (no free node): lo > hi. A value that
+// is not finite leaves the box NaN (it is then never passed over).
+struct NodeBox {
+  double lo[3], hi[3];
+  double motion2;
+};
+
+// Explicit methods (exponential, symplectic Euler) with gravity g added as m g; with box, the
+// box of the range's free nodes too.
 StepSums integrate_explicit(sb_integrator method, int32_t nodes, const double* coef,
                             const double* mass, const uint8_t* anchored, const double g[3],
                             const double* x0, const double* v0, const double* f, double* x1,
-                            double* v1);
+                            double* v1, NodeBox* box = nullptr);
 // The same over the count free nodes listed (the awake set); nodes not listed are not read or
 // written, so both buffers must already hold them (held still).
 StepSums integrate_explicit_list(sb_integrator method, const int32_t* list, int32_t count,

@@ -10,6 +10,7 @@
 #include "contact/shapes.hpp"
 #include "mesh/topology.hpp"
 #include "parallel/pool.hpp"
+#include "physics/integrators.hpp"
 #include "physics/springs.hpp"
 #include "state/arena.hpp"
 #include "softbreak/softbreak.h"
@@ -36,8 +37,9 @@ struct Tool {
 // Which tets contact's push-out visited, by mark, kept across steps so that it never has to
 // clear them (sized when a body is added).
 struct ContactMarks {
-  std::vector<int32_t> tet_mark;  // (tets) tets the push-out visited, by mark
-  int32_t mark = 0;               // the current visit's mark
+  std::vector<int32_t> tet_mark;   // (tets) tets the push-out visited, by mark
+  int32_t mark = 0;                // the current visit's mark
+  int64_t chunks_passed_over = 0;  // node chunks the broad phase passed over by their boxes
 };
 
 }  // namespace sb
@@ -127,7 +129,11 @@ struct sb_world {
   // The threads of def.threads (core/step.cpp splits the pass over every node among them).
   std::unique_ptr<sb::WorkerPool> pool = std::make_unique<sb::WorkerPool>();
   sb::ContactMarks contact;
-  sb::GuardBlocks guard_blocks;   // what the inversion guard's pass over every tet keeps
+  sb::GuardBlocks guard_blocks;  // what the inversion guard's pass over every tet keeps
+  // (node chunks) where each chunk's free nodes ended the last substep's explicit pass over every
+  // node; contact's broad phase passes over the chunks no tool can reach (core/contact_stage.cpp)
+  std::vector<sb::NodeBox> node_boxes;
+  bool node_boxes_valid = false;
   sb::FragmentContact fragments;  // fragment contact's labels, broad phase and grid
   sb::CutWork cut_work;           // a cut's lists (fracture/cut.cpp)
   // (tets) union-find for sb_world_fragment_count: a query of a const world, never allocating.

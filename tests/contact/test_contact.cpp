@@ -440,6 +440,91 @@ static void test_kernel_reaction(void**) {
   sb_world_destroy(w);
 }
 
+// The broad phase passes over a node chunk whose box (where its free nodes ended the substep,
+// and how far the farthest moved) is out of the tool's reach: empty and far boxes are passed
+// over, a box within reach or one that is not finite is not, and the margin keeps a node exactly
+// at the reach listed.
+static void test_kernel_box_out_of_reach(void**) {
+  const sb::Shape s = sphere_shape(0.02);
+  const sb::SweptTool st = sb::swept_tool(s, pose_at(0, 0, 0), pose_at(0, 0, 0), 1e-3);
+  sb::NodeBox box{{0.1, -1, -1}, {0.2, 1, 1}, 0.0};
+  assert_true(sb::contact_box_out_of_reach(st, box));
+  box.motion2 = 0.09 * 0.09;  // a node moved 9 cm: within reach + 9 cm
+  assert_false(sb::contact_box_out_of_reach(st, box));
+  box.motion2 = 0;
+  box.lo[0] = st.reach;  // a node at the reach exactly is listed by the broad phase
+  assert_false(sb::contact_box_out_of_reach(st, box));
+  const double node[3] = {st.reach, 0, 0};
+  int32_t out[1];
+  const uint8_t free_node = 0;
+  assert_int_equal(sb::contact_broad_phase_range(st, 0, 1, &free_node, node, node, out), 1);
+  box.lo[0] = NAN;
+  assert_false(sb::contact_box_out_of_reach(st, box));
+  const sb::NodeBox empty{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}, 0};
+  assert_true(sb::contact_box_out_of_reach(st, empty));
+  sb::contact_box_skipping(false);
+  assert_false(sb::contact_box_out_of_reach(st, empty));
+  sb::contact_box_skipping(true);
+}
+
+// A 20x20x10 block (ten node chunks) pressed by two spheres: with the chunks' boxes the steps
+// are the same bits as without, on one thread and two (the second tool's broad phase, after the
+// first moved nodes, does without them).
+static void test_boxes_same_bits(void**) {
+  for (int threads = 1; threads <= 2; ++threads) {
+    sb_world* w[2];
+    int32_t tool[2][2];
+    sb_tool_def t = sb_default_tool_def();
+    t.radius = 0.01;
+    for (int k = 0; k < 2; ++k) {
+      sb_world_def def = sb_default_world_def();
+      def.fracture = 1;
+      def.threads = threads;
+      SB_CHECK(sb_world_create(&def, &w[k]));
+      sb_box_def box = sb_default_box_def();
+      box.cells[0] = box.cells[1] = 20, box.cells[2] = 10;
+      box.cell_size = 0.005;
+      SB_CHECK(sb_world_add_box(w[k], &box));
+      const double lo[3] = {-1, -1, -1e-3}, hi[3] = {1, 1, 1e-3};
+      SB_CHECK(sb_world_anchor_region(w[k], lo, hi, nullptr));
+      t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.061;
+      SB_CHECK(sb_tool_create(w[k], &t, &tool[k][0]));
+      t.pose.position[0] = 0.02, t.pose.position[1] = 0.08;
+      SB_CHECK(sb_tool_create(w[k], &t, &tool[k][1]));
+    }
+    for (int step = 1; step <= 150; ++step) {
+      for (int k = 0; k < 2; ++k) {
+        for (int j = 0; j < 2; ++j) {
+          sb_pose p;
+          SB_CHECK(sb_tool_get_pose(w[k], tool[k][j], &p));
+          p.position[2] -= 0.0001;
+          SB_CHECK(sb_tool_set_pose(w[k], tool[k][j], &p));
+        }
+        sb::contact_box_skipping(k == 0);
+        SB_CHECK(sb_world_step(w[k], 1));
+        sb::contact_box_skipping(true);
+      }
+      assert_true(sbt::hash(w[0]) == sbt::hash(w[1]));
+      for (int j = 0; j < 2; ++j) {
+        double f0[3], f1[3], q0[3], q1[3];
+        SB_CHECK(sb_tool_get_wrench(w[0], tool[0][j], f0, q0, nullptr));
+        SB_CHECK(sb_tool_get_wrench(w[1], tool[1][j], f1, q1, nullptr));
+        assert_memory_equal(f0, f1, sizeof f0);
+      }
+    }
+    double f[3], q[3];
+    SB_CHECK(sb_tool_get_wrench(w[0], tool[0][0], f, q, nullptr));
+    assert_true(f[2] > 0.1);  // N: it pressed
+    // the first tool's broad phase passed over most of the ten chunks each step (measured: 7.2
+    // a step); the second tool's and the run without boxes over none
+    print_message("chunks passed over: %lld in 150 steps\n",
+                  (long long)w[0]->contact.chunks_passed_over);
+    assert_true(w[0]->contact.chunks_passed_over > 150);
+    assert_int_equal(w[1]->contact.chunks_passed_over, 0);
+    for (sb_world* x : w) sb_world_destroy(x);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_sphere_press_force_grows),
@@ -452,6 +537,8 @@ int main(void) {
       cmocka_unit_test(test_kernel_project_nodes),
       cmocka_unit_test(test_kernel_push_tets),
       cmocka_unit_test(test_kernel_reaction),
+      cmocka_unit_test(test_kernel_box_out_of_reach),
+      cmocka_unit_test(test_boxes_same_bits),
   };
   return cmocka_run_group_tests(tests, nullptr, nullptr);
 }
