@@ -27,37 +27,52 @@ void tet_volumes6_scalar(int32_t tets, const int32_t* __restrict tn, const doubl
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-// Four tets at a time: the edge vectors are formed in scalar code and packed, the determinant
-// runs in AVX2 lanes with the scalar loop's operations in its order (bit-identical results).
+// Four tets' edges from corner 0, a = p1 - p0, b = p2 - p0, c = p3 - p0, one component of the
+// four tets a register (each corner in one masked load, which reads nothing past z), and the
+// determinant's minors and six volume with the scalar loop's operations in its order.
+struct FourTets {
+  __m256d ax, ay, az, bx, by, bz, cx, cy, cz;
+  __m256d m0, m1, m2, v;
+};
+
+__attribute__((target("avx2"))) inline FourTets four_tets_avx2(const int32_t* __restrict tn,
+                                                               const double* __restrict x) {
+  const __m256i xyz = _mm256_setr_epi64x(-1, -1, -1, 0);
+  __m256d e[3][4];  // edge k of tet j: (x, y, z, 0)
+  for (int j = 0; j < 4; ++j) {
+    const int32_t* n = tn + 4 * j;
+    const __m256d p0 = _mm256_maskload_pd(x + 3 * size_t(n[0]), xyz);
+    for (int k = 0; k < 3; ++k)
+      e[k][j] = _mm256_sub_pd(_mm256_maskload_pd(x + 3 * size_t(n[k + 1]), xyz), p0);
+  }
+  __m256d comp[3][3];  // comp[k][axis]: that component of edge k of the four tets
+  for (int k = 0; k < 3; ++k) {
+    const __m256d lo01 = _mm256_unpacklo_pd(e[k][0], e[k][1]),
+                  hi01 = _mm256_unpackhi_pd(e[k][0], e[k][1]);
+    const __m256d lo23 = _mm256_unpacklo_pd(e[k][2], e[k][3]),
+                  hi23 = _mm256_unpackhi_pd(e[k][2], e[k][3]);
+    comp[k][0] = _mm256_permute2f128_pd(lo01, lo23, 0x20);
+    comp[k][1] = _mm256_permute2f128_pd(hi01, hi23, 0x20);
+    comp[k][2] = _mm256_permute2f128_pd(lo01, lo23, 0x31);
+  }
+  FourTets f;
+  f.ax = comp[0][0], f.ay = comp[0][1], f.az = comp[0][2];
+  f.bx = comp[1][0], f.by = comp[1][1], f.bz = comp[1][2];
+  f.cx = comp[2][0], f.cy = comp[2][1], f.cz = comp[2][2];
+  f.m0 = _mm256_sub_pd(_mm256_mul_pd(f.by, f.cz), _mm256_mul_pd(f.bz, f.cy));
+  f.m1 = _mm256_sub_pd(_mm256_mul_pd(f.bx, f.cz), _mm256_mul_pd(f.bz, f.cx));
+  f.m2 = _mm256_sub_pd(_mm256_mul_pd(f.bx, f.cy), _mm256_mul_pd(f.by, f.cx));
+  f.v = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(f.ax, f.m0), _mm256_mul_pd(f.ay, f.m1)),
+                      _mm256_mul_pd(f.az, f.m2));
+  return f;
+}
+
+// Four tets at a time, bit-identical to the scalar loop.
 __attribute__((target("avx2"))) void tet_volumes6_avx2(int32_t tets, const int32_t* __restrict tn,
                                                        const double* __restrict x,
                                                        double* __restrict vol6) {
   int32_t t = 0;
-  for (; t + 4 <= tets; t += 4) {
-    double e[9][4];
-    for (int j = 0; j < 4; ++j) {
-      const int32_t* n = tn + 4 * (t + j);
-      const double* p0 = x + 3 * n[0];
-      for (int c = 0; c < 3; ++c) {
-        const double* p = x + 3 * n[c + 1];
-        e[3 * c][j] = p[0] - p0[0];
-        e[3 * c + 1][j] = p[1] - p0[1];
-        e[3 * c + 2][j] = p[2] - p0[2];
-      }
-    }
-    const __m256d ax = _mm256_loadu_pd(e[0]), ay = _mm256_loadu_pd(e[1]),
-                  az = _mm256_loadu_pd(e[2]);
-    const __m256d bx = _mm256_loadu_pd(e[3]), by = _mm256_loadu_pd(e[4]),
-                  bz = _mm256_loadu_pd(e[5]);
-    const __m256d cx = _mm256_loadu_pd(e[6]), cy = _mm256_loadu_pd(e[7]),
-                  cz = _mm256_loadu_pd(e[8]);
-    const __m256d m0 = _mm256_sub_pd(_mm256_mul_pd(by, cz), _mm256_mul_pd(bz, cy));
-    const __m256d m1 = _mm256_sub_pd(_mm256_mul_pd(bx, cz), _mm256_mul_pd(bz, cx));
-    const __m256d m2 = _mm256_sub_pd(_mm256_mul_pd(bx, cy), _mm256_mul_pd(by, cx));
-    const __m256d v = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(ax, m0), _mm256_mul_pd(ay, m1)),
-                                    _mm256_mul_pd(az, m2));
-    _mm256_storeu_pd(vol6 + t, v);
-  }
+  for (; t + 4 <= tets; t += 4) _mm256_storeu_pd(vol6 + t, four_tets_avx2(tn + 4 * t, x).v);
   tet_volumes6_scalar(tets - t, tn + 4 * t, x, vol6 + t);
 }
 #endif
@@ -114,29 +129,9 @@ __attribute__((target("avx2"))) BlockShape tet_volumes6_shape_avx2(int32_t tets,
           vnan = _mm256_setzero_pd();
   int32_t t = 0;
   for (; t + 4 <= tets; t += 4) {
-    double e[9][4];
-    for (int j = 0; j < 4; ++j) {
-      const int32_t* n = tn + 4 * (t + j);
-      const double* p0 = x + 3 * n[0];
-      for (int c = 0; c < 3; ++c) {
-        const double* p = x + 3 * n[c + 1];
-        e[3 * c][j] = p[0] - p0[0];
-        e[3 * c + 1][j] = p[1] - p0[1];
-        e[3 * c + 2][j] = p[2] - p0[2];
-      }
-    }
-    const __m256d ax = _mm256_loadu_pd(e[0]), ay = _mm256_loadu_pd(e[1]),
-                  az = _mm256_loadu_pd(e[2]);
-    const __m256d bx = _mm256_loadu_pd(e[3]), by = _mm256_loadu_pd(e[4]),
-                  bz = _mm256_loadu_pd(e[5]);
-    const __m256d cx = _mm256_loadu_pd(e[6]), cy = _mm256_loadu_pd(e[7]),
-                  cz = _mm256_loadu_pd(e[8]);
-    // the determinant as tet_volumes6_avx2 computes it (the same bits)
-    const __m256d m0 = _mm256_sub_pd(_mm256_mul_pd(by, cz), _mm256_mul_pd(bz, cy));
-    const __m256d m1 = _mm256_sub_pd(_mm256_mul_pd(bx, cz), _mm256_mul_pd(bz, cx));
-    const __m256d m2 = _mm256_sub_pd(_mm256_mul_pd(bx, cy), _mm256_mul_pd(by, cx));
-    const __m256d v = _mm256_add_pd(_mm256_sub_pd(_mm256_mul_pd(ax, m0), _mm256_mul_pd(ay, m1)),
-                                    _mm256_mul_pd(az, m2));
+    const FourTets f = four_tets_avx2(tn + 4 * t, x);
+    const __m256d ax = f.ax, ay = f.ay, az = f.az, bx = f.bx, by = f.by, bz = f.bz, cx = f.cx,
+                  cy = f.cy, cz = f.cz, m0 = f.m0, m1 = f.m1, m2 = f.m2, v = f.v;
     _mm256_storeu_pd(vol6 + t, v);
     const __m256d g2x = _mm256_sub_pd(_mm256_mul_pd(cy, az), _mm256_mul_pd(cz, ay));
     const __m256d g2y = _mm256_sub_pd(_mm256_mul_pd(cz, ax), _mm256_mul_pd(cx, az));

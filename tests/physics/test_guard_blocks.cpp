@@ -22,6 +22,26 @@ struct Pair {
     SB_CHECK(sb_world_step(off, 1));
     sb::guard_block_bounds(true);
   }
+  // The default sphere over the block's middle, lowered 0.2 mm a step for `lower` steps and
+  // moved along x by `drift` a step, in both worlds, each step compared; after(k) after each.
+  template <class After>
+  void press(int steps, int lower, double drift, After after) {
+    sb_tool_def t = sb_default_tool_def();
+    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.05 + t.radius;
+    int32_t a = -1, b = -1;
+    SB_CHECK(sb_tool_create(on, &t, &a));
+    SB_CHECK(sb_tool_create(off, &t, &b));
+    for (int k = 1; k <= steps; ++k) {
+      sb_pose pose = t.pose;
+      pose.position[2] -= 0.0002 * std::min(k, lower);
+      pose.position[0] += drift * k;
+      SB_CHECK(sb_tool_set_pose(on, a, &pose));
+      SB_CHECK(sb_tool_set_pose(off, b, &pose));
+      step();
+      assert_same();
+      after(k);
+    }
+  }
   void assert_same() const {
     assert_true(sbt::hash(on) == sbt::hash(off));
     const size_t n3 = 3 * size_t(on->topo.node_count);
@@ -48,20 +68,7 @@ static void test_press_same_bits(void**) {
     def.fracture = 1;
     def.threads = threads;
     Pair p{sbt::paper_world(def), sbt::paper_world(def)};
-    sb_tool_def t = sb_default_tool_def();
-    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.05 + t.radius;
-    int32_t a = -1, b = -1;
-    SB_CHECK(sb_tool_create(p.on, &t, &a));
-    SB_CHECK(sb_tool_create(p.off, &t, &b));
-    for (int k = 1; k <= 300; ++k) {
-      sb_pose pose = t.pose;
-      pose.position[2] -= 0.0002 * std::min(k, 120);
-      pose.position[0] += 0.00005 * k;
-      SB_CHECK(sb_tool_set_pose(p.on, a, &pose));
-      SB_CHECK(sb_tool_set_pose(p.off, b, &pose));
-      p.step();
-      p.assert_same();
-    }
+    p.press(300, 120, 0.00005, [](int) {});
     sb_counts c;
     SB_CHECK(sb_world_get_counts(p.on, &c));
     assert_true(c.nodes > 726);  // it split
@@ -87,21 +94,8 @@ static void test_sleeping_same_bits(void**) {
     def.fracture = 1;
     def.sleep_speed = speed;
     Pair p{sbt::paper_world(def), sbt::paper_world(def)};
-    sb_tool_def t = sb_default_tool_def();
-    t.pose.position[0] = 0.05, t.pose.position[1] = 0.05, t.pose.position[2] = 0.05 + t.radius;
-    int32_t a = -1, b = -1;
-    SB_CHECK(sb_tool_create(p.on, &t, &a));
-    SB_CHECK(sb_tool_create(p.off, &t, &b));
     int awake_passes = 0;
-    for (int k = 1; k <= 400; ++k) {
-      sb_pose pose = t.pose;
-      pose.position[2] -= 0.0002 * std::min(k, 90);
-      SB_CHECK(sb_tool_set_pose(p.on, a, &pose));
-      SB_CHECK(sb_tool_set_pose(p.off, b, &pose));
-      p.step();
-      p.assert_same();
-      awake_passes += p.on->awake_pass;
-    }
+    p.press(400, 90, 0.0, [&](int) { awake_passes += p.on->awake_pass; });
     print_message("sleep_speed %g: %d awake-set passes, %lld blocks passed over\n", speed,
                   awake_passes, (long long)blocks_passed_over(p.on));
     assert_true(awake_passes > 20);  // (measured: 25 at 3e-5, 390 at 1e-3)
