@@ -380,7 +380,7 @@ void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x) 
 
 namespace {
 
-// Lists block b's distinct corner nodes (sorted) and its largest rest height.
+// Lists block b's distinct corner nodes, the node chunks they are in and its largest rest height.
 void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, int32_t t1) {
   int32_t* list = gb.nodes.data() + size_t(b) * size_t(4 * kTetBlock);
   // distinct by a stamp per node (one pass, no sort); the order is the corners' first sight
