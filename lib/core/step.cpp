@@ -122,9 +122,8 @@ void merge_chunks(int32_t a, int32_t b, int32_t* order) {
   }
 }
 
-void force_job_springs_and_drift(void* ctx, int32_t job_chunk) {
-  ForcePass& p = *static_cast<ForcePass*>(ctx);
-  const int32_t c = p.order[job_chunk];
+// Chunk c of job 1: a spring chunk (c < spring chunks) or a node chunk's drift.
+void force_job_springs_and_drift_one(ForcePass& p, int32_t c) {
   if (c >= p.spring_chunks) {
     const int32_t n0 = (c - p.spring_chunks) * kNodeChunk;
     guard_node_drift(*p.blocks, n0, std::min(p.topo->node_count, n0 + kNodeChunk), p.x);
@@ -136,9 +135,13 @@ void force_job_springs_and_drift(void* ctx, int32_t job_chunk) {
                         p.candidates ? p.candidates + s0 : nullptr, &p.candidate_counts[c]);
 }
 
-void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
+void force_job_springs_and_drift(void* ctx, int32_t job_chunk) {
   ForcePass& p = *static_cast<ForcePass*>(ctx);
-  const int32_t c = p.order[job_chunk];
+  force_job_springs_and_drift_one(p, p.order[job_chunk]);
+}
+
+// Chunk c of job 2: a node chunk's gather (c < node chunks) or a tet chunk's guard.
+void force_job_gather_and_flag_one(ForcePass& p, int32_t c) {
   if (c < p.node_chunks) {
     const int32_t n0 = c * kNodeChunk;
     gather_spring_forces(*p.topo, n0, std::min(p.topo->node_count, n0 + kNodeChunk), p.F, p.f);
@@ -150,8 +153,14 @@ void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
                         p.x, *p.blocks, p.vol6, p.flagged + t0, &p.exact_counts[k]);
 }
 
+void force_job_gather_and_flag(void* ctx, int32_t job_chunk) {
+  ForcePass& p = *static_cast<ForcePass*>(ctx);
+  force_job_gather_and_flag_one(p, p.order[job_chunk]);
+}
+
 static_assert(kTetChunk % kTetBlock == 0, "a chunk of tets holds whole blocks (GuardBlocks)");
 static_assert(kNodeChunk % GuardBlocks::kDriftChunk == 0, "node chunks hold whole drift chunks");
+static_assert(kNodeChunk == Topology::kRowChunk, "row_chunk_max is kept by node chunk");
 
 int32_t chunks_of(int32_t count, int32_t chunk) {
   return (count + chunk - 1) / chunk;
@@ -193,16 +202,45 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
   if (guard) guard_blocks_begin(w->guard_blocks, topo, x);
   WorkerPool& pool = *w->pool;
   const int32_t drift_chunks = guard ? p.node_chunks : 0;
-  merge_chunks(p.spring_chunks, drift_chunks, order);
-  pool.run(p.spring_chunks + drift_chunks, force_job_springs_and_drift, &p);
+  if (pool.threads() == 1) {
+    // One thread: the same chunks, each node chunk gathered as soon as the spring chunks its rows
+    // name are computed (Topology::row_chunk_max), so that most spring forces are read back
+    // from the cache that just wrote them rather than after the whole pass (6 MB at 40x40x20).
+    // Each node's sum is its own, so the order of the chunks changes no bit.
+    int32_t* first = order;                       // (spring chunks) node chunks due after it
+    int32_t* next = order + p.spring_chunks + 1;  // (node chunks) the next due with it
+    const int32_t last = std::max(p.spring_chunks - 1, 0);
+    std::fill(first, first + last + 1, -1);
+    for (int32_t c = p.node_chunks - 1; c >= 0; --c) {
+      const int32_t due = std::min(last, std::max(topo.row_chunk_max[size_t(c)], 0) / kSpringChunk);
+      next[c] = first[due];
+      first[due] = c;
+    }
+    for (int32_t c = 0; c < drift_chunks; ++c)
+      force_job_springs_and_drift_one(p, p.spring_chunks + c);
+    for (int32_t k = 0; k <= last; ++k) {
+      if (k < p.spring_chunks) force_job_springs_and_drift_one(p, k);
+      for (int32_t c = first[k]; c >= 0; c = next[c]) {
+        const int32_t n0 = c * kNodeChunk;
+        gather_spring_forces(topo, n0, std::min(topo.node_count, n0 + kNodeChunk), p.F, p.f);
+      }
+    }
+  } else {
+    merge_chunks(p.spring_chunks, drift_chunks, order);
+    pool.run(p.spring_chunks + drift_chunks, force_job_springs_and_drift, &p);
+  }
   p.max_len2 = 0;
   for (int32_t c = 0; c < p.spring_chunks; ++c)
     p.max_len2 = std::max(p.max_len2, p.chunk_max_len2[c]);
   step.candidate_count = p.candidates ? join_chunk_lists(p.candidates, p.spring_chunks,
                                                          kSpringChunk, p.candidate_counts)
                                       : 0;
-  merge_chunks(p.node_chunks, p.tet_chunks, order);
-  pool.run(p.node_chunks + p.tet_chunks, force_job_gather_and_flag, &p);
+  if (pool.threads() == 1) {
+    for (int32_t k = 0; k < p.tet_chunks; ++k) force_job_gather_and_flag_one(p, p.node_chunks + k);
+  } else {
+    merge_chunks(p.node_chunks, p.tet_chunks, order);
+    pool.run(p.node_chunks + p.tet_chunks, force_job_gather_and_flag, &p);
+  }
   int32_t exact = 0;
   for (int32_t k = 0; k < p.tet_chunks; ++k) {
     guard_apply_listed(p.tets, p.guard, x, p.flagged + size_t(k) * kTetChunk, p.flagged_counts[k],

@@ -18,6 +18,7 @@ void Topology::reserve(int32_t nodes, int32_t tets, int32_t springs) {
     row_lead.resize(size_t(nodes), 0);
     row_dirty.resize(size_t(nodes), 0);
     row_dirty_list.resize(size_t(nodes), 0);
+    row_chunk_max.resize(size_t(nodes / kRowChunk) + 1, -1);
     node_capacity = nodes;
   }
   tet_nodes.reserve(size_t(4) * size_t(tets));
@@ -81,6 +82,10 @@ bool Topology::write_row(int32_t n) {
     row[j] = v;
   }
   row_len[size_t(n)] = len;
+  if (len > 0) {  // (sorted by spring index: the last entry is the largest)
+    int32_t& most = row_chunk_max[size_t(n / kRowChunk)];
+    most = std::max(most, row[len - 1] < 0 ? ~row[len - 1] : row[len - 1]);
+  }
   int32_t lead = 0;
   while (lead < len && row[lead] < 0) ++lead;
   bool simple = true;
@@ -91,6 +96,7 @@ bool Topology::write_row(int32_t n) {
 
 void Topology::build_all_rows() {
   row_used = 0;
+  std::fill(row_chunk_max.begin(), row_chunk_max.end(), -1);
   for (int32_t n = 0; n < node_capacity; ++n) {
     row_cap[size_t(n)] = 0;
     row_len[size_t(n)] = 0;

@@ -89,7 +89,13 @@ struct Topology {
   // A change of a node's springs marks its row (O(1)); refresh_rows() rewrites the marked rows
   // before the next gather (O(degree) each, into the room kept: never an allocation), or all
   // rows when the room is used up or a body was added.
-  std::vector<int64_t> row_start;         // (node_capacity) first entry
+  std::vector<int64_t> row_start;  // (node_capacity) first entry
+  // (node_capacity / kRowChunk + 1) at least the largest spring index a row of the chunk's nodes
+  // holds (-1: none): raised as rows are written, lowered only when all rows are built again,
+  // so the pass that gathers a chunk once its springs are computed (core/step.cpp) never reads
+  // a spring force not yet made.
+  static constexpr int32_t kRowChunk = 512;
+  std::vector<int32_t> row_chunk_max;
   std::vector<int32_t> row_len, row_cap;  // (node_capacity)
   // (node_capacity) how many second-end entries lead the row when the rest of it is one run of
   // first-end springs with consecutive indices (the form every row of a body as built has, and

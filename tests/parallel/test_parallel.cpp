@@ -99,6 +99,13 @@ void compare_passes(sb::Topology& topo, const std::vector<double>& x, int32_t ch
     assert_true(c_chunks[size_t(i)].stretch == c_scatter[size_t(i)].stretch);
   }
   assert_memory_equal(f_gather.data(), f_scatter.data(), sizeof(double) * n3);
+  // Each chunk's row_chunk_max bounds the spring indices its rows name (the one-thread pass
+  // gathers a chunk once the springs up to it are computed).
+  for (int32_t n = 0; n < topo.node_count; ++n)
+    for (int32_t j = 0; j < topo.row_len[size_t(n)]; ++j) {
+      const int32_t v = topo.row_entries[size_t(topo.row_start[size_t(n)] + j)];
+      assert_true((v < 0 ? ~v : v) <= topo.row_chunk_max[size_t(n / sb::Topology::kRowChunk)]);
+    }
 }
 
 }  // namespace
