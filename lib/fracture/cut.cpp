@@ -725,4 +725,20 @@ int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
   return cut;
 }
 
+int32_t cut_across_spring(sb_world* w, int32_t a, int32_t b, const int32_t* tets, int32_t count) {
+  const double* x = w->pos();
+  double d[3], len2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    d[k] = x[3 * b + k] - x[3 * a + k];
+    len2 += d[k] * d[k];
+  }
+  const double len = std::sqrt(len2);
+  double mid[3], unit[3];
+  for (int k = 0; k < 3; ++k) {
+    mid[k] = x[3 * a + k] + 0.5 * d[k];
+    unit[k] = d[k] / len;
+  }
+  return cut_by_plane(w, mid, unit, tets, count);
+}
+
 }  // namespace sb

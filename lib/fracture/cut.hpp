@@ -51,4 +51,9 @@ int32_t edge_tets(const Topology& topo, int32_t a, int32_t b, int32_t* out, int3
 int32_t cut_by_plane(sb_world* w, const double point[3], const double normal[3],
                      const int32_t* tets, int32_t count);
 
+// cut_by_plane with the plane through the middle of spring a-b, perpendicular to it, at the
+// current positions: what fracture_cuts does for a strand no split can separate. tets: the
+// spring's (edge_tets). The ends must not coincide.
+int32_t cut_across_spring(sb_world* w, int32_t a, int32_t b, const int32_t* tets, int32_t count);
+
 }  // namespace sb

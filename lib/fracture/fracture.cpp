@@ -70,13 +70,7 @@ void fracture_stage(sb_world* w, SplitCandidate* cand, int32_t count) {
       // No split separates the ends (a strand one tet thick: every tet of each end holds the
       // spring): cut those tets by the plane through the spring's middle, perpendicular to it,
       // inside them (the virtual node algorithm), so the strand breaks where it is stretched.
-      const double len = std::sqrt(len2);
-      double mid[3], unit[3];
-      for (int k = 0; k < 3; ++k) {
-        mid[k] = x[3 * sc.a + k] + 0.5 * d[k];
-        unit[k] = d[k] / len;
-      }
-      const int32_t cut = cut_by_plane(w, mid, unit, holding, held_by);
+      const int32_t cut = cut_across_spring(w, sc.a, sc.b, holding, held_by);
       if (cut > 0) {
         ++done;
         continue;

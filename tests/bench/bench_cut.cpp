@@ -9,7 +9,6 @@
 // Prints a table and writes a CSV (default tests/bench/bench_cut.csv, or the first argument).
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -51,7 +50,6 @@ int main(int argc, char** argv) {
       sbb::check(sb_world_create(&def, &w), "sb_world_create");
       sbb::check(sb_world_add_box(w, &box), "sb_world_add_box");
       sbb::check(sb_world_get_counts(w, &c), "sb_world_get_counts");
-      const double* x = w->pos();
       bool first_cut = true;
       for (int i = 2; i < n - 1; i += 3)
         for (int j = 2; j < n - 1; j += 3)
@@ -61,15 +59,8 @@ int main(int argc, char** argv) {
             const int32_t count =
                 std::min(sb::edge_tets(w->topo, a, b, tets, sb::kCutMaxStar), sb::kCutMaxStar);
             if (count == 0) continue;
-            double mid[3], unit[3], len = 0;
-            for (int d = 0; d < 3; ++d) {
-              mid[d] = 0.5 * (x[3 * a + d] + x[3 * b + d]);
-              unit[d] = x[3 * b + d] - x[3 * a + d];
-              len += unit[d] * unit[d];
-            }
-            for (double& u : unit) u /= std::sqrt(len);
             const auto t0 = Clock::now();
-            const int32_t cut = sb::cut_by_plane(w, mid, unit, tets, count);
+            const int32_t cut = sb::cut_across_spring(w, a, b, tets, count);
             const auto t1 = Clock::now();
             if (cut > 0) (first_cut ? first : t).push_back(us(t0, t1));
             first_cut = first_cut && cut <= 0;

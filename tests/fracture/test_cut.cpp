@@ -93,15 +93,7 @@ int32_t local_cut(sb_world* w, int32_t a, int32_t b) {
   int32_t tets[sb::kCutMaxStar];
   const int32_t count =
       std::min(sb::edge_tets(w->topo, a, b, tets, sb::kCutMaxStar), sb::kCutMaxStar);
-  const double* x = w->pos();
-  double mid[3], unit[3], len = 0;
-  for (int d = 0; d < 3; ++d) {
-    mid[d] = 0.5 * (x[3 * a + d] + x[3 * b + d]);
-    unit[d] = x[3 * b + d] - x[3 * a + d];
-    len += unit[d] * unit[d];
-  }
-  for (double& u : unit) u /= std::sqrt(len);
-  return sb::cut_by_plane(w, mid, unit, tets, count);
+  return sb::cut_across_spring(w, a, b, tets, count);
 }
 
 }  // namespace
