@@ -13,17 +13,29 @@ namespace sb {
 
 namespace {
 
+// One tet's edges from corner 0, a = p1 - p0, b = p2 - p0, c = p3 - p0, the minors of their
+// determinant and six times the signed volume, in one order of operations that every pass uses.
+struct OneTet {
+  double ax, ay, az, bx, by, bz, cx, cy, cz;
+  double m0, m1, m2, v;
+};
+
+inline OneTet one_tet(const int32_t* __restrict tn, const double* __restrict x) {
+  const int32_t i0 = 3 * tn[0], i1 = 3 * tn[1], i2 = 3 * tn[2], i3 = 3 * tn[3];
+  OneTet e;
+  e.ax = x[i1] - x[i0], e.ay = x[i1 + 1] - x[i0 + 1], e.az = x[i1 + 2] - x[i0 + 2];
+  e.bx = x[i2] - x[i0], e.by = x[i2 + 1] - x[i0 + 1], e.bz = x[i2 + 2] - x[i0 + 2];
+  e.cx = x[i3] - x[i0], e.cy = x[i3 + 1] - x[i0 + 1], e.cz = x[i3 + 2] - x[i0 + 2];
+  e.m0 = e.by * e.cz - e.bz * e.cy, e.m1 = e.bx * e.cz - e.bz * e.cx;
+  e.m2 = e.bx * e.cy - e.by * e.cx;
+  e.v = e.ax * e.m0 - e.ay * e.m1 + e.az * e.m2;
+  return e;
+}
+
 // Pass 1: six times the signed volume of every tet, a determinant each.
 void tet_volumes6_scalar(int32_t tets, const int32_t* __restrict tn, const double* __restrict x,
                          double* __restrict vol6) {
-  for (int32_t t = 0; t < tets; ++t) {
-    const int32_t i0 = 3 * tn[4 * t], i1 = 3 * tn[4 * t + 1], i2 = 3 * tn[4 * t + 2],
-                  i3 = 3 * tn[4 * t + 3];
-    const double ax = x[i1] - x[i0], ay = x[i1 + 1] - x[i0 + 1], az = x[i1 + 2] - x[i0 + 2];
-    const double bx = x[i2] - x[i0], by = x[i2 + 1] - x[i0 + 1], bz = x[i2 + 2] - x[i0 + 2];
-    const double cx = x[i3] - x[i0], cy = x[i3 + 1] - x[i0 + 1], cz = x[i3 + 2] - x[i0 + 2];
-    vol6[t] = ax * (by * cz - bz * cy) - ay * (bx * cz - bz * cx) + az * (bx * cy - by * cx);
-  }
+  for (int32_t t = 0; t < tets; ++t) vol6[t] = one_tet(tn + 4 * t, x).v;
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -90,13 +102,9 @@ BlockShape tet_volumes6_shape_scalar(int32_t tets, const int32_t* __restrict tn,
   BlockShape s{INFINITY, 0, 0};
   bool nan = false;
   for (int32_t t = 0; t < tets; ++t) {
-    const int32_t i0 = 3 * tn[4 * t], i1 = 3 * tn[4 * t + 1], i2 = 3 * tn[4 * t + 2],
-                  i3 = 3 * tn[4 * t + 3];
-    const double ax = x[i1] - x[i0], ay = x[i1 + 1] - x[i0 + 1], az = x[i1 + 2] - x[i0 + 2];
-    const double bx = x[i2] - x[i0], by = x[i2 + 1] - x[i0 + 1], bz = x[i2 + 2] - x[i0 + 2];
-    const double cx = x[i3] - x[i0], cy = x[i3 + 1] - x[i0 + 1], cz = x[i3 + 2] - x[i0 + 2];
-    const double m0 = by * cz - bz * cy, m1 = bx * cz - bz * cx, m2 = bx * cy - by * cx;
-    const double v = ax * m0 - ay * m1 + az * m2;
+    const OneTet o = one_tet(tn + 4 * t, x);
+    const double ax = o.ax, ay = o.ay, az = o.az, bx = o.bx, by = o.by, bz = o.bz, cx = o.cx,
+                 cy = o.cy, cz = o.cz, m0 = o.m0, m1 = o.m1, m2 = o.m2, v = o.v;
     vol6[t] = v;
     const double e = std::max(std::max(ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz),
                               cx * cx + cy * cy + cz * cz);
@@ -333,29 +341,25 @@ void list_block(GuardBlocks& gb, const Topology& topo, int32_t b, int32_t t0, in
 void guard_blocks_begin(GuardBlocks& gb, const Topology& topo, const double* x) {
   const bool recount = gb.tets != topo.tet_count;
   const int32_t blocks = (topo.tet_count + kTetBlock - 1) / kTetBlock;
-  if (!recount && gb.passes < GuardBlocks::kEpoch) {
-    ++gb.passes;
-    // The blocks a split relinked list their nodes again, here on one thread (the stamps of the
-    // nodes' pass are shared).
-    for (int32_t b = 0; b < blocks; ++b)
-      if (gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)] || !gb.listed[size_t(b)])
-        list_block(gb, topo, b, b * kTetBlock, std::min(topo.tet_count, (b + 1) * kTetBlock));
-    return;
+  if (recount || gb.passes >= GuardBlocks::kEpoch) {  // a new epoch
+    if (recount) {
+      // The blocks from the first one whose tets changed in number are listed again (a cut
+      // appends copies at the end; a body added, or undone, too).
+      const int32_t first = gb.tets < 0 ? 0 : std::min(gb.tets, topo.tet_count) / kTetBlock;
+      std::memset(gb.listed.data() + first, 0, size_t(std::max(0, blocks - first)));
+    }
+    std::memcpy(gb.x_ref.data(), x, sizeof(double) * 3 * size_t(topo.node_count));
+    gb.ref_nodes = topo.node_count;
+    gb.tets = topo.tet_count;
+    gb.passes = 0;
+    std::memset(gb.bounded.data(), 0, size_t(blocks));
   }
-  if (recount) {
-    // The blocks from the first one whose tets changed in number are listed again (a cut appends
-    // copies at the end; a body added, or undone, too).
-    const int32_t first = gb.tets < 0 ? 0 : std::min(gb.tets, topo.tet_count) / kTetBlock;
-    std::memset(gb.listed.data() + first, 0, size_t(std::max(0, blocks - first)));
-  }
-  std::memcpy(gb.x_ref.data(), x, sizeof(double) * 3 * size_t(topo.node_count));
-  gb.ref_nodes = topo.node_count;
-  gb.tets = topo.tet_count;
-  gb.passes = 1;
+  ++gb.passes;
+  // The blocks a split relinked (or never listed) list their nodes again, here on one thread
+  // (the stamps of the nodes' pass are shared).
   for (int32_t b = 0; b < blocks; ++b)
     if (gb.stamp[size_t(b)] != topo.tet_block_stamp[size_t(b)] || !gb.listed[size_t(b)])
       list_block(gb, topo, b, b * kTetBlock, std::min(topo.tet_count, (b + 1) * kTetBlock));
-  std::memset(gb.bounded.data(), 0, size_t(blocks));
 }
 
 void guard_node_drift(GuardBlocks& gb, int32_t n0, int32_t n1, const double* x) {
