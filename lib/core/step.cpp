@@ -295,16 +295,18 @@ struct IntegratePass {
   const uint8_t* fixed;
   double *x1, *v1;
   StepSums* sums;  // (chunks)
-  NodeBox* boxes;  // (chunks) where each chunk's free nodes ended (contact passes over far ones)
+  // (chunks) where each chunk's free nodes ended, for contact to pass over far ones; NULL
+  // without tools (no contact stage follows)
+  NodeBox* boxes;
 };
 
 void integrate_job(void* ctx, int32_t c) {
   IntegratePass& p = *static_cast<IntegratePass*>(ctx);
   const int32_t n0 = c * kNodeChunk, n = std::min(p.nodes, n0 + kNodeChunk) - n0;
   const size_t i3 = 3 * size_t(n0);
-  p.sums[c] =
-      integrate_explicit(p.method, n, p.coef + kCoefPerNode * size_t(n0), p.mass + n0, p.fixed + n0,
-                         p.g, p.x0 + i3, p.v0 + i3, p.f + i3, p.x1 + i3, p.v1 + i3, &p.boxes[c]);
+  p.sums[c] = integrate_explicit(p.method, n, p.coef + kCoefPerNode * size_t(n0), p.mass + n0,
+                                 p.fixed + n0, p.g, p.x0 + i3, p.v0 + i3, p.f + i3, p.x1 + i3,
+                                 p.v1 + i3, p.boxes ? &p.boxes[c] : nullptr);
 }
 
 // Stage 2: the integrator, from (x0, v0) into (x1, v1); implicit Euler's Jacobian and CG vectors
@@ -360,10 +362,10 @@ bool stage_integrate(sb_world* w, double h, const double* x0, const double* v0, 
                   x1,
                   v1,
                   w->scratch.take<StepSums>(size_t(chunks) + 1),
-                  w->node_boxes.data()};
+                  w->tools.empty() ? nullptr : w->node_boxes.data()};
   if (!p.sums) return false;
   w->pool->run(chunks, integrate_job, &p);
-  w->node_boxes_valid = true;
+  w->node_boxes_valid = p.boxes != nullptr;
   *sums = StepSums{};
   for (int32_t c = 0; c < chunks; ++c) {
     sums->kinetic += p.sums[c].kinetic;
