@@ -134,6 +134,7 @@ constexpr WorldField kWorldFields[] = {
     SB_WORLD_FIELD(sleep_margin, Number),
     SB_WORLD_FIELD(threads, Integer),
     SB_WORLD_FIELD(guard_ramp, Number),
+    SB_WORLD_FIELD(contact_skin, Number),
 };
 #undef SB_WORLD_FIELD
 

@@ -177,6 +177,17 @@ typedef struct sb_world_def {
      step (f_a0 for d <= d0, nothing above); r in (0, 1] = continuous in position, rising
      linearly from 0 at d = d0 to f_a0 at d = d0 (1 - r) and f_a0 below (0) */
   double guard_ramp;
+  /* the tool's reaction (its force and torque) over a skin, as a fraction of the median rest
+     edge, in [0, 1]: 0 = the paper's contact, each node the tool holds adds the part of its
+     spring force and weight that presses into the tool, so the force steps when a node starts
+     or stops being held; s > 0 = continuous in the held set: every free node within s median
+     edges of the tool's surface adds its normal part (pressing or pulling) weighted 1 - d / s
+     (d its distance, 0 for a held node), and the tool feels the sum unless it pulls against
+     what presses or the tool holds no node (then nothing). The motion of the body is the same
+     either way. On the paper's presses 0.3 makes the force before fracture 0.1 to 1.5 % smaller,
+     and while the block tears up to 45 % larger (nodes about to touch count), so it is off by
+     default, and the server's haptic scenes turn it on (0) */
+  double contact_skin;
   int32_t internal_cookie; /* set by sb_default_world_def(); do not touch */
 } sb_world_def;
 

@@ -72,6 +72,10 @@ sb_status check_world_def(const sb_world_def& d, const char* fn) {
     return fail(SB_ERR_INVALID,
                 "%s: guard_ramp = %g must be in [0, 1] (0: eq. 6's step; a fraction of d0)", fn,
                 d.guard_ramp);
+  if (!(std::isfinite(d.contact_skin) && d.contact_skin >= 0 && d.contact_skin <= 1))
+    return fail(SB_ERR_INVALID,
+                "%s: contact_skin = %g must be in [0, 1] (a fraction of the median rest edge)", fn,
+                d.contact_skin);
   if ((s = positive(d.sleep_time, "sleep_time")) ||
       (s = nonneg(d.youngs_modulus, "youngs_modulus")))
     return s;
@@ -286,6 +290,7 @@ sb_world_def sb_default_world_def(void) {
   d.sleep_margin = 0;
   d.threads = 1;
   d.guard_ramp = 0;
+  d.contact_skin = 0;
   d.internal_cookie = kWorldCookie;
   return d;
 }

@@ -146,7 +146,7 @@ int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int
 
 int32_t contact_project_nodes(const SweptTool& tool, double touch2, const int32_t* nodes,
                               int32_t count, const double* x0, double* x1, double* v1,
-                              int32_t* held, double* normals) {
+                              int32_t* held, double* normals, ContactSkin* skin) {
   const Shape& shape = *tool.shape;
   int32_t out = 0;
   for (int32_t j = 0; j < count; ++j) {
@@ -169,6 +169,17 @@ int32_t contact_project_nodes(const SweptTool& tool, double touch2, const int32_
     } else if (shape_contains(shape, r1)) {
       shape_project(shape, r1, local, normal);
     } else {
+      if (skin && skin->width > 0) {  // outside: in the reaction's skin?
+        shape_project(shape, r1, local, normal);
+        const double d[3] = {r1[0] - local[0], r1[1] - local[1], r1[2] - local[2]};
+        const double dist = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        if (dist < skin->width) {
+          const int32_t k = skin->count++;
+          skin->nodes[k] = i;
+          skin->weights[k] = 1 - dist / skin->width;
+          rotate(tool.Rb, normal, skin->normals + 3 * k);
+        }
+      }
       continue;
     }
     double nw[3];
@@ -233,7 +244,40 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
 void contact_reaction(const Topology& topo, const double* mass, const double gravity[3],
                       const double* x1, const double* v1, const int32_t* held,
                       const double* normals, int32_t count, const double centre[3], double force[3],
-                      double torque[3], ContactCheck& check) {
+                      double torque[3], ContactCheck& check, const ContactSkin* skin) {
+  if (skin && skin->width > 0) {
+    for (int32_t j = 0; j < count; ++j) {
+      const double* vv = v1 + 3 * held[j];
+      check.kinetic += 0.5 * mass[held[j]] * (vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2]);
+      check.finite = check.finite &&
+                     std::isfinite(x1[3 * held[j]] + x1[3 * held[j] + 1] + x1[3 * held[j] + 2]);
+    }
+    if (count == 0) return;  // a tool that holds no node touches nothing: no force
+    double sum[3] = {0, 0, 0}, moment[3] = {0, 0, 0}, pressing[3] = {0, 0, 0};
+    for (int32_t j = 0; j < count + skin->count; ++j) {
+      const bool is_held = j < count;
+      const int32_t i = is_held ? held[j] : skin->nodes[j - count];
+      const double* nw = is_held ? normals + 3 * j : skin->normals + 3 * (j - count);
+      const double weight = is_held ? 1.0 : skin->weights[j - count];
+      double fs[3];
+      node_spring_force(topo, x1, i, fs);
+      for (int d = 0; d < 3; ++d) fs[d] += mass[i] * gravity[d];
+      const double fn = weight * (fs[0] * nw[0] + fs[1] * nw[1] + fs[2] * nw[2]);
+      const double F[3] = {fn * nw[0], fn * nw[1], fn * nw[2]};
+      const double* xv = x1 + 3 * i;
+      const double r[3] = {xv[0] - centre[0], xv[1] - centre[1], xv[2] - centre[2]};
+      for (int d = 0; d < 3; ++d) {
+        sum[d] += F[d];
+        if (fn < 0) pressing[d] += F[d];
+      }
+      moment[0] += r[1] * F[2] - r[2] * F[1];
+      moment[1] += r[2] * F[0] - r[0] * F[2];
+      moment[2] += r[0] * F[1] - r[1] * F[0];
+    }
+    if (sum[0] * pressing[0] + sum[1] * pressing[1] + sum[2] * pressing[2] > 0)
+      for (int d = 0; d < 3; ++d) force[d] += sum[d], torque[d] += moment[d];
+    return;
+  }
   // Frictionless and quasi-static: only the part of the node's load along the normal, and only
   // when it presses into the tool.
   for (int32_t j = 0; j < count; ++j) {

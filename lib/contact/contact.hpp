@@ -49,14 +49,25 @@ bool contact_box_skipping(bool on);  // returns the setting before
 int32_t contact_broad_phase_list(const SweptTool& tool, const int32_t* list, int32_t n,
                                  const double* x0, const double* x1, int32_t* out);
 
+// The reaction's skin (sb_world_def.contact_skin): the free nodes near the tool that it does not
+// hold, each with its weight in (0, 1] and the world normal of the surface point nearest to it.
+struct ContactSkin {
+  double width = 0;           // the skin's thickness (a length); 0: no skin
+  int32_t* nodes = nullptr;   // room for as many as the projection is given
+  double* normals = nullptr;  // 3 a node
+  double* weights = nullptr;  // 1 - d / width, d the node's distance from the surface
+  int32_t count = 0;
+};
+
 // Per-node projection of the count nodes listed: a node within touch (squared: touch2) of the
 // surface at the start slides to the nearest surface point if its end is inside; one that
 // started clearly outside and whose path enters is held at the entry point. A held node's
 // velocity into the tool is removed; it is appended to held, with the world normal at its point
-// to normals (3 a node). Returns the number held.
+// to normals (3 a node). Returns the number held. With a skin, each listed node left outside
+// within skin->width of the surface is appended to the skin's lists (in list order).
 int32_t contact_project_nodes(const SweptTool& tool, double touch2, const int32_t* nodes,
                               int32_t count, const double* x0, double* x1, double* v1,
-                              int32_t* held, double* normals);
+                              int32_t* held, double* normals, ContactSkin* skin = nullptr);
 
 // Tet push-out: every tet with a corner within reach of the tool's end centre (tested in node
 // order, as earlier pushes have moved the nodes) that the tool's swept hull penetrates is moved
@@ -76,9 +87,15 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
 // (springs of stiffness k) and weight m g, when that part points into the tool. Adds those
 // forces to force and their moments about centre to torque, and the held nodes' kinetic energy
 // and finiteness to check.
+// With a skin (width > 0; its nodes must not be held), every held node (weight 1) and skin node
+// (its weight) adds its weighted normal part whatever its sign, so that the sum does not step
+// when a node starts or stops being held (it fades over the skin) nor when a held node splits
+// (its copies' parts add up to its own, which a per-node clip would not keep); the sum is added
+// only when it does not oppose the sum of the pressing parts alone (a tool never pulls), and
+// only when the tool holds a node (one that holds none touches nothing: no force).
 void contact_reaction(const Topology& topo, const double* mass, const double gravity[3],
                       const double* x1, const double* v1, const int32_t* held,
                       const double* normals, int32_t count, const double centre[3], double force[3],
-                      double torque[3], ContactCheck& check);
+                      double torque[3], ContactCheck& check, const ContactSkin* skin = nullptr);
 
 }  // namespace sb

@@ -75,6 +75,19 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
     check.scratch = false;
     return check;
   }
+  // The reaction's skin (sb_world_def.contact_skin): its lists, and the broad phase's reach
+  // widened by it so that every node within it is a candidate.
+  ContactSkin skin;
+  skin.width = w->def.contact_skin * w->median_edge;
+  if (skin.width > 0) {
+    skin.nodes = w->scratch.take<int32_t>(n);
+    skin.normals = w->scratch.take<double>(3 * n);
+    skin.weights = w->scratch.take<double>(n);
+    if (!skin.nodes || !skin.normals || !skin.weights) {
+      check.scratch = false;
+      return check;
+    }
+  }
   // Within this distance of the surface a node counts as touching the tool (a twentieth of a
   // cell: nodes held in the last step sit on the surface up to rounding).
   const double touch = 0.05 * w->median_edge, touch2 = touch * touch;
@@ -97,15 +110,20 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
     const sb_pose pa = teleport ? tool.pose : pose_lerp(tool.pose_prev, tool.pose, s0);
     const sb_pose pb = teleport ? tool.pose : pose_lerp(tool.pose_prev, tool.pose, s1);
     const SweptTool st = swept_tool(tool.shape, pa, pb, h);
+    SweptTool wide = st;
+    wide.reach += skin.width;
     // Nodes that are not integrated (anchored, or asleep) are not touched: a sleeper the tool
     // may reach was woken before the step (core/sleep.hpp).
     const int32_t near =
         w->awake_pass
-            ? contact_broad_phase_list(st, w->awake.data(), w->awake_count, x0, x1, candidates)
-            : broad_phase_all_nodes(w, st, x0, x1, candidates, chunk_counts,
+            ? contact_broad_phase_list(wide, w->awake.data(), w->awake_count, x0, x1, candidates)
+            : broad_phase_all_nodes(w, wide, x0, x1, candidates, chunk_counts,
                                     integrated_x1 ? w->node_boxes.data() : nullptr, chunk_passed);
     integrated_x1 = false;  // the tool's contact may move nodes below
-    int32_t count = contact_project_nodes(st, touch2, candidates, near, x0, x1, v1, held, normals);
+    skin.count = 0;
+    int32_t count =
+        contact_project_nodes(st, touch2, candidates, near, x0, x1, v1, held, normals, &skin);
+    const int32_t projected = count;
     if (tool_uses_tets(w, tool)) {
       if (scratch.mark == INT32_MAX) {  // wrap: clear the marks once every 2^31 uses
         for (int32_t t = 0; t < topo.tet_count; ++t) scratch.tet_mark[size_t(t)] = 0;
@@ -117,8 +135,22 @@ ContactCheck contact_stage(sb_world* w, double s0, double s1, double h, const do
                             scratch.tet_mark.data(), mark, held, normals, count, topo.node_capacity,
                             w->awake_pass ? w->awake.data() : nullptr, w->awake_count);
     }
+    // A skin node the push-out moved is held now: it counts once, as held.
+    if (count > projected && skin.count > 0) {
+      int32_t kept = 0;
+      for (int32_t k = 0; k < skin.count; ++k) {
+        bool pushed = false;
+        for (int32_t j = projected; j < count && !pushed; ++j) pushed = held[j] == skin.nodes[k];
+        if (pushed) continue;
+        skin.nodes[kept] = skin.nodes[k];
+        skin.weights[kept] = skin.weights[k];
+        for (int d = 0; d < 3; ++d) skin.normals[3 * kept + d] = skin.normals[3 * k + d];
+        ++kept;
+      }
+      skin.count = kept;
+    }
     contact_reaction(topo, w->mass.data(), w->def.gravity, x1, v1, held, normals, count, st.cb,
-                     tool.force, tool.torque, check);
+                     tool.force, tool.torque, check, &skin);
     tool.contacts = count;
     check.finite = check.finite && std::isfinite(tool.force[0] + tool.force[1] + tool.force[2] +
                                                  tool.torque[0] + tool.torque[1] + tool.torque[2]);

@@ -71,8 +71,8 @@ namespace {
 // Bytes of the step's scratch arena: what the step holds throughout (the split candidates and,
 // with substeps, the start state) plus the hungriest of the stages that take theirs in turn
 // (forces: per-spring forces, per-tet volumes; implicit Euler: Jacobian and six CG vectors;
-// contact: candidate and held node lists, normals). Substeps may be switched on later by
-// sb_world_set_def, so their copy is always counted.
+// contact: candidate and held node lists, normals, and the reaction skin's lists). Substeps may be
+// switched on later by sb_world_set_def, so their copy is always counted.
 size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   using A = ScratchArena;
   const size_t n3 = size_t(3 * nodes), s = size_t(springs), t = size_t(tets);
@@ -86,7 +86,9 @@ size_t step_scratch_bytes(int64_t nodes, int64_t springs, int64_t tets) {
   const size_t integrate = A::need<StepSums>(size_t(nodes) / kNodeChunk + 1);
   const size_t implicit = A::need<double>(6 * s) + 6 * A::need<double>(n3);
   const size_t contact = 2 * A::need<int32_t>(size_t(nodes)) + A::need<double>(n3) +
-                         A::need<int32_t>(node_chunks) + A::need<uint8_t>(node_chunks);
+                         A::need<int32_t>(node_chunks) + A::need<uint8_t>(node_chunks) +
+                         A::need<int32_t>(size_t(nodes)) + A::need<double>(n3) +
+                         A::need<double>(size_t(nodes));
   const size_t blade = A::need<int32_t>(t);  // the tets a blade cuts (core/blade_stage.hpp)
   return whole_step +
          std::max(std::max(std::max(forces, integrate), std::max(implicit, contact)), blade);

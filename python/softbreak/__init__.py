@@ -278,6 +278,9 @@ class World:
         per core); results are bit-identical for every count.
     guard_ramp: 0 = the guard's force is eq. 6's step at guard_distance; r in (0, 1] = it rises
         linearly from 0 there to its full value at (1 - r) x guard_distance (continuous).
+    contact_skin: 0 = a tool feels the nodes it holds (a step when one comes or goes); s in
+        (0, 1] = every free node within s median edges of its surface adds its normal force
+        weighted 1 - d / s, so the force is continuous as nodes come and go.
 
     A world owns C memory: close() (or ``with softbreak.World() as w:``) frees it now; otherwise
     it is freed when the object is collected. A closed world refuses every call (SB_ERR_NULL).
@@ -318,6 +321,7 @@ class World:
         sleep_margin: float = 0.0,
         threads: int = 1,
         guard_ramp: float = 0.0,
+        contact_skin: float = 0.0,
     ):
         self._w: Optional[int] = None
         fields = dict(locals())

@@ -49,6 +49,7 @@ class WorldDef(Structure):
         ("sleep_margin", c_double),
         ("threads", c_int32),
         ("guard_ramp", c_double),
+        ("contact_skin", c_double),
         ("internal_cookie", c_int32),
     ]
 

@@ -387,7 +387,7 @@ def test_struct_layouts_round_trip_through_c():
         guard_force=2.0, fracture=False, max_splits_per_step=8, mass_split="duplicate",
         fragment_contact=True, fracture_cuts=True,
         max_nodes=5000, max_tets=9000, max_kinetic_energy=100.0, sleep_speed=0.01, sleep_time=0.2,
-        sleep_margin=0.003, threads=2, guard_ramp=0.5,
+        sleep_margin=0.003, threads=2, guard_ramp=0.5, contact_skin=0.25,
     )  # fmt: skip
     assert set(wd) == set(softbreak.default_world_def())
     assert softbreak.World(**wd).definition == wd

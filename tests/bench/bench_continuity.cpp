@@ -1,18 +1,22 @@
 // The tool's force tick to tick while the paper's sphere (Fig. 5) and cylinder (Fig. 6) scenes
 // break the block, scripted as tests/fracture/test_force_continuity.c scripts them (the tool
-// moves down for 3 s, no rate limiter), for each inversion guard ramp (sb_world_def.guard_ramp):
+// moves down for 3 s, no rate limiter), for each reaction skin (sb_world_def.contact_skin) and
+// inversion guard ramp (sb_world_def.guard_ramp):
 //   ratios: the largest |force| change a tick at a split tick (the change to the next tick, as
 //     the test measures it) over the median change a tick while the tool touches the block
 //     (the test's median; "pre" = over the contact ticks before the first split), for the first
 //     breaking episode (split ticks until five pass without one) and for the sustained tearing
-//     (every split tick after that episode);
-//   what the worst sustained ticks are made of: the reaction is a sum over held nodes, so its
-//     change splits exactly into nodes that start being held, stop being held, and stay held;
+//     (every split tick after that episode); "kink": the largest change of the change a tick,
+//     |F(k+1) - 2 F(k) + F(k-1)|, at a sustained split tick over the median change (a step in
+//     the force makes it large, a steep but steady ramp does not);
+//   what the worst sustained ticks are made of: the reaction is a sum over held nodes (with a
+//     skin: over the nodes within it, weighted, signed), so its change splits exactly into
+//     nodes that start being held, stop being held, and stay held;
 //     for each, how many are corners of a single tet and how many had a guard face active
 //     (d <= d0 at the end of the tick before, which sets the next step's guard force).
 // Not a test (no assertions); prints a table and writes CSV.
-//   bench_continuity [--csv FILE] [--ramps 0,0.25,0.5,1] [--dts 0.01,0.001] [--worst N]
-//                    [--no-guard]
+//   bench_continuity [--csv FILE] [--ramps 0,0.25,0.5,1] [--dts 0.01,0.001] [--skins 0,0.3]
+//                    [--worst N] [--no-guard]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -78,14 +82,14 @@ struct Scene {
 
 // Per node after a step: held (on the tool's surface, not fixed) and its reaction (the pressing
 // part of its spring force along the normal, as contact_reaction computes it).
-void held_reactions(const sb_world* w, const sb::Shape& shape, const sb_pose& pose,
+void held_reactions(const sb_world* w, const sb::Shape& shape, const sb_pose& pose, double skin,
                     std::vector<uint8_t>& held, std::vector<double>& react) {
   const int32_t n = w->topo.node_count;
   const double* x = w->x[w->cur].data();
   double R[9];
   sb::quat_to_matrix(pose.orientation, R);
   // contact leaves every node it holds on the surface (projected there), up to rounding
-  const double touch = 1e-9 * w->median_edge;
+  const double touch = skin > 0 ? skin * w->median_edge : 1e-9 * w->median_edge;
   held.assign(size_t(n), 0);
   react.assign(3 * size_t(n), 0);
   for (int32_t i = 0; i < n; ++i) {
@@ -94,14 +98,17 @@ void held_reactions(const sb_world* w, const sb::Shape& shape, const sb_pose& po
     sb::pose_inverse_apply(R, pose.position, x + 3 * i, local);
     sb::shape_project(shape, local, pt, nl);
     const double dx = local[0] - pt[0], dy = local[1] - pt[1], dz = local[2] - pt[2];
-    if (dx * dx + dy * dy + dz * dz > touch * touch) continue;
+    if (dx * dx + dy * dy + dz * dz >= touch * touch) continue;
+    const double wgt = skin > 0 ? 1 - std::sqrt(dx * dx + dy * dy + dz * dz) / touch : 1;
     held[size_t(i)] = 1;
     sb::rotate(R, nl, nw);
     double fs[3];
     sb::node_spring_force(w->topo, x, i, fs);
+    if (skin > 0)
+      for (int k = 0; k < 3; ++k) fs[k] += w->mass[size_t(i)] * w->def.gravity[k];
     const double fn = fs[0] * nw[0] + fs[1] * nw[1] + fs[2] * nw[2];
-    if (fn >= 0) continue;
-    for (int d = 0; d < 3; ++d) react[3 * size_t(i) + d] = fn * nw[d];
+    if (fn >= 0 && !(skin > 0)) continue;  // (with a skin, signed)
+    for (int d = 0; d < 3; ++d) react[3 * size_t(i) + d] = wgt * fn * nw[d];
   }
 }
 
@@ -135,10 +142,11 @@ int32_t guard_state(const sb_world* w, std::vector<uint8_t>& guarded) {
   return faces;
 }
 
-Run run(const Scene& scene, double dt, double ramp, bool guard) {
+Run run(const Scene& scene, double dt, double ramp, double skin, bool guard) {
   sb_world_def def = sb_default_world_def();
   def.dt = dt;
   def.guard_ramp = ramp;
+  def.contact_skin = skin;
   def.inversion_guard = guard ? 1 : 0;
   const int ticks = int(std::lround(3.0 / dt));
   sb_world* w = nullptr;
@@ -160,7 +168,7 @@ Run run(const Scene& scene, double dt, double ramp, bool guard) {
   std::vector<uint8_t> held, held_prev, guarded, guarded_prev;
   std::vector<double> react, react_prev;
   std::vector<int32_t> tets_of;
-  held_reactions(w, shape, tool.pose, held_prev, react_prev);
+  held_reactions(w, shape, tool.pose, skin, held_prev, react_prev);
   guard_state(w, guarded_prev);
   int64_t before = 0;
   for (int k = 1; k <= ticks; ++k) {
@@ -181,7 +189,7 @@ Run run(const Scene& scene, double dt, double ramp, bool guard) {
     t.splits = int32_t(st.splits_total - before);
     before = st.splits_total;
 
-    held_reactions(w, shape, p, held, react);
+    held_reactions(w, shape, p, skin, held, react);
     t.guard_faces = guard_state(w, guarded);
     const int32_t n = w->topo.node_count;
     tets_of.assign(size_t(n), 0);
@@ -229,7 +237,7 @@ double median_of(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   std::string csv_path = "bench_continuity.csv";
-  std::vector<double> ramps = {0, 0.25, 0.5, 1}, dts = {0.01, 0.001};
+  std::vector<double> ramps = {0, 0.25, 0.5, 1}, dts = {0.01, 0.001}, skins = {0, 0.3};
   int worst_count = 0;
   bool guard = true;
   for (int i = 1; i < argc; ++i) {
@@ -242,12 +250,14 @@ int main(int argc, char** argv) {
       dts = parse_list(argv[++i]);
     else if (a == "--worst" && i + 1 < argc)
       worst_count = std::atoi(argv[++i]);
+    else if (a == "--skins" && i + 1 < argc)
+      skins = parse_list(argv[++i]);
     else if (a == "--no-guard")
       guard = false;
     else {
       std::fprintf(stderr,
-                   "usage: %s [--csv FILE] [--ramps 0,0.25,0.5,1] [--dts 0.01,0.001] [--worst N] "
-                   "[--no-guard]\n",
+                   "usage: %s [--csv FILE] [--ramps 0,0.25,0.5,1] [--dts 0.01,0.001] "
+                   "[--skins 0,0.3] [--worst N] [--no-guard]\n",
                    argv[0]);
       return 2;
     }
@@ -258,110 +268,123 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fprintf(csv,
-               "scene,dt,guard,ramp,median,median_pre,first_split,episode_end,first_ratio,"
-               "sustained_ratio,sustained_ratio_pre,sustained_p90_ratio,worst_tick,splits,"
-               "fragments,unsplittable,unstable,max_recon_error\n");
-  std::printf("%-8s %6s %5s %9s %6s %7s %7s %7s %6s %6s %5s %7s %4s %s\n", "scene", "dt", "ramp",
-              "median N", "first", "sust", "sust/pre", "p90", "worst", "splits", "frag", "unsplit",
-              "rollb", "recon err");
+               "scene,dt,guard,ramp,skin,median,median_pre,first_split,episode_end,first_ratio,"
+               "sustained_ratio,sustained_ratio_pre,sustained_p90_ratio,sustained_kink_ratio,"
+               "worst_tick,force_before_split,splits,fragments,unsplittable,unstable,"
+               "max_recon_error\n");
+  std::printf("%-8s %6s %5s %4s %9s %6s %7s %7s %7s %6s %6s %7s %6s %5s %7s %4s %s\n", "scene",
+              "dt", "ramp", "skin", "median N", "first", "sust", "sust/pre", "p90", "kink", "worst",
+              "F@split", "splits", "frag", "unsplit", "rollb", "recon err");
   const Scene scenes[] = {{"sphere", false}, {"cylinder", true}};
   for (const Scene& scene : scenes)
     for (double dt : dts)
-      for (double ramp : ramps) {
-        const Run r = run(scene, dt, ramp, guard);
-        const int ticks = int(r.ticks.size()) - 1;
-        std::vector<double> changes, pre;
-        int first = -1;
-        for (int k = 1; k <= ticks; ++k)
-          if (first < 0 && r.ticks[size_t(k)].splits) first = k;
-        for (int k = 2; k <= ticks; ++k)
-          if (r.ticks[size_t(k)].contacts > 0 || r.ticks[size_t(k - 1)].contacts > 0) {
-            const double c = std::fabs(r.ticks[size_t(k)].force - r.ticks[size_t(k - 1)].force);
-            changes.push_back(c);
-            if (first < 0 || k <= first) pre.push_back(c);
+      for (double skin : skins)
+        for (double ramp : ramps) {
+          const Run r = run(scene, dt, ramp, skin, guard);
+          const int ticks = int(r.ticks.size()) - 1;
+          std::vector<double> changes, pre;
+          int first = -1;
+          for (int k = 1; k <= ticks; ++k)
+            if (first < 0 && r.ticks[size_t(k)].splits) first = k;
+          for (int k = 2; k <= ticks; ++k)
+            if (r.ticks[size_t(k)].contacts > 0 || r.ticks[size_t(k - 1)].contacts > 0) {
+              const double c = std::fabs(r.ticks[size_t(k)].force - r.ticks[size_t(k - 1)].force);
+              changes.push_back(c);
+              if (first < 0 || k <= first) pre.push_back(c);
+            }
+          const double median = median_of(changes), median_pre = median_of(pre);
+          // the first episode: split ticks until five pass without one; the rest is sustained
+          int last = -1;
+          double first_worst = 0, sust_worst = 0, sust_kink = 0;
+          int worst_tick = -1;
+          std::vector<double> sust;
+          std::vector<int> sust_ticks;
+          bool in_episode = true;
+          for (int k = 1; k < ticks; ++k) {
+            if (!r.ticks[size_t(k)].splits) continue;
+            if (in_episode && last >= 0 && k - last >= 5) in_episode = false;
+            const double c = std::fabs(r.ticks[size_t(k + 1)].force - r.ticks[size_t(k)].force);
+            if (in_episode) {
+              last = k;
+              first_worst = std::max(first_worst, c);
+            } else {
+              sust.push_back(c);
+              sust_ticks.push_back(k);
+              // the change of the change: a step in the force makes it, a steady ramp does not
+              const double kink =
+                  std::fabs(r.ticks[size_t(k + 1)].force - 2 * r.ticks[size_t(k)].force +
+                            r.ticks[size_t(k - 1)].force);
+              sust_kink = std::max(sust_kink, kink);
+              if (c > sust_worst) sust_worst = c, worst_tick = k;
+            }
           }
-        const double median = median_of(changes), median_pre = median_of(pre);
-        // the first episode: split ticks until five pass without one; the rest is sustained
-        int last = -1;
-        double first_worst = 0, sust_worst = 0;
-        int worst_tick = -1;
-        std::vector<double> sust;
-        std::vector<int> sust_ticks;
-        bool in_episode = true;
-        for (int k = 1; k < ticks; ++k) {
-          if (!r.ticks[size_t(k)].splits) continue;
-          if (in_episode && last >= 0 && k - last >= 5) in_episode = false;
-          const double c = std::fabs(r.ticks[size_t(k + 1)].force - r.ticks[size_t(k)].force);
-          if (in_episode) {
-            last = k;
-            first_worst = std::max(first_worst, c);
-          } else {
-            sust.push_back(c);
-            sust_ticks.push_back(k);
-            if (c > sust_worst) sust_worst = c, worst_tick = k;
-          }
-        }
-        std::vector<double> sorted = sust;
-        std::sort(sorted.begin(), sorted.end());
-        const double p90 = sorted.empty() ? NAN : sorted[size_t(0.9 * double(sorted.size() - 1))];
-        double recon_err = 0;
-        for (const Tick& t : r.ticks) recon_err = std::max(recon_err, std::fabs(t.recon - t.force));
-        std::printf("%-8s %6g %5g %9.5f %6.2f %7.2f %7.2f %7.2f %6d %6lld %5d %7lld %4d %.1e\n",
-                    scene.name, dt, ramp, median, first_worst / median, sust_worst / median,
-                    sust_worst / median_pre, p90 / median, worst_tick, (long long)r.splits,
-                    r.fragments, (long long)r.unsplittable, r.unstable, recon_err);
-        std::fprintf(csv,
-                     "%s,%g,%d,%g,%.6g,%.6g,%d,%d,%.4f,%.4f,%.4f,%.4f,%d,%lld,%d,%lld,%d,%.3g\n",
-                     scene.name, dt, guard ? 1 : 0, ramp, median, median_pre, first, last,
-                     first_worst / median, sust_worst / median, sust_worst / median_pre,
-                     p90 / median, worst_tick, (long long)r.splits, r.fragments,
-                     (long long)r.unsplittable, r.unstable, recon_err);
-        // Over the sustained split ticks whose change exceeds 2x the median: the share of the
-        // change from nodes that start or stop being held, and what those nodes are.
-        {
-          double moved = 0, stayed = 0;
-          long nodes = 0, single = 0, guarded = 0, big = 0;
-          for (size_t j = 0; j < sust.size(); ++j) {
-            if (sust[j] <= 2 * median) continue;
-            const Tick& b = r.ticks[size_t(sust_ticks[j] + 1)];
-            ++big;
-            moved += b.d_enter + b.d_leave, stayed += b.d_stay;
-            nodes += b.enter + b.leave;
-            single += b.enter_single + b.leave_single;
-            guarded += b.enter_guarded + b.leave_guarded;
-          }
+          std::vector<double> sorted = sust;
+          std::sort(sorted.begin(), sorted.end());
+          const double p90 = sorted.empty() ? NAN : sorted[size_t(0.9 * double(sorted.size() - 1))];
+          double recon_err = 0;
+          for (const Tick& t : r.ticks)
+            recon_err = std::max(recon_err, std::fabs(t.recon - t.force));
+          const double before_split = first > 1 ? r.ticks[size_t(first - 1)].force : NAN;
           std::printf(
-              "  %ld split ticks > 2x median: |dF| of nodes entering/leaving contact %.0f %% "
-              "(vs staying); of those %ld nodes, %.0f %% corners of one tet, %.0f %% guard "
-              "active the tick before\n",
-              big, 100 * moved / std::max(1e-300, moved + stayed), nodes,
-              100.0 * double(single) / double(std::max(1L, nodes)),
-              100.0 * double(guarded) / double(std::max(1L, nodes)));
-        }
-        // The worst sustained ticks: the change k -> k+1 and what it is made of.
-        if (worst_count > 0) {
-          std::vector<size_t> order(sust.size());
-          for (size_t j = 0; j < order.size(); ++j) order[j] = j;
-          std::sort(order.begin(), order.end(),
-                    [&](size_t a, size_t b) { return sust[a] > sust[b]; });
-          std::printf(
-              "  tick  x med  force -> next  contacts  splits | enter(1tet,grd) |dF|  leave(1tet,"
-              "grd) |dF|  stay |dF| grd-flips | held: 1tet grd | guard faces\n");
-          for (size_t j = 0; j < order.size() && int(j) < worst_count; ++j) {
-            const int k = sust_ticks[order[j]];
-            const Tick& a = r.ticks[size_t(k)];
-            const Tick& b = r.ticks[size_t(k + 1)];
+              "%-8s %6g %5g %4g %9.5f %6.2f %7.2f %7.2f %7.2f %6.2f %6d %7.4f %6lld %5d %7lld %4d "
+              "%.1e\n",
+              scene.name, dt, ramp, skin, median, first_worst / median, sust_worst / median,
+              sust_worst / median_pre, p90 / median, sust_kink / median, worst_tick, before_split,
+              (long long)r.splits, r.fragments, (long long)r.unsplittable, r.unstable, recon_err);
+          std::fprintf(csv,
+                       "%s,%g,%d,%g,%g,%.6g,%.6g,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%.6g,%lld,%d,%"
+                       "lld,%d,%.3g\n",
+                       scene.name, dt, guard ? 1 : 0, ramp, skin, median, median_pre, first, last,
+                       first_worst / median, sust_worst / median, sust_worst / median_pre,
+                       p90 / median, sust_kink / median, worst_tick, before_split,
+                       (long long)r.splits, r.fragments, (long long)r.unsplittable, r.unstable,
+                       recon_err);
+          // Over the sustained split ticks whose change exceeds 2x the median: the share of the
+          // change from nodes that start or stop being held, and what those nodes are.
+          {
+            double moved = 0, stayed = 0;
+            long nodes = 0, single = 0, guarded = 0, big = 0;
+            for (size_t j = 0; j < sust.size(); ++j) {
+              if (sust[j] <= 2 * median) continue;
+              const Tick& b = r.ticks[size_t(sust_ticks[j] + 1)];
+              ++big;
+              moved += b.d_enter + b.d_leave, stayed += b.d_stay;
+              nodes += b.enter + b.leave;
+              single += b.enter_single + b.leave_single;
+              guarded += b.enter_guarded + b.leave_guarded;
+            }
             std::printf(
-                "  %4d %6.2f  %.3f -> %.3f  %3d -> %3d  %3d | %2d(%2d,%2d) %.3f  %2d(%2d,%2d) "
-                "%.3f  %.3f %2d | %3d %3d | %d -> %d\n",
-                k, sust[order[j]] / median, a.force, b.force, a.contacts, b.contacts, a.splits,
-                b.enter, b.enter_single, b.enter_guarded, b.d_enter, b.leave, b.leave_single,
-                b.leave_guarded, b.d_leave, b.d_stay, b.stay_guard_flips, b.held_single,
-                b.held_guarded, a.guard_faces, b.guard_faces);
+                "  %ld split ticks > 2x median: |dF| of nodes entering/leaving contact %.0f %% "
+                "(vs staying); of those %ld nodes, %.0f %% corners of one tet, %.0f %% guard "
+                "active the tick before\n",
+                big, 100 * moved / std::max(1e-300, moved + stayed), nodes,
+                100.0 * double(single) / double(std::max(1L, nodes)),
+                100.0 * double(guarded) / double(std::max(1L, nodes)));
           }
+          // The worst sustained ticks: the change k -> k+1 and what it is made of.
+          if (worst_count > 0) {
+            std::vector<size_t> order(sust.size());
+            for (size_t j = 0; j < order.size(); ++j) order[j] = j;
+            std::sort(order.begin(), order.end(),
+                      [&](size_t a, size_t b) { return sust[a] > sust[b]; });
+            std::printf(
+                "  tick  x med  force -> next  contacts  splits | enter(1tet,grd) |dF|  leave(1tet,"
+                "grd) |dF|  stay |dF| grd-flips | held: 1tet grd | guard faces\n");
+            for (size_t j = 0; j < order.size() && int(j) < worst_count; ++j) {
+              const int k = sust_ticks[order[j]];
+              const Tick& a = r.ticks[size_t(k)];
+              const Tick& b = r.ticks[size_t(k + 1)];
+              std::printf(
+                  "  %4d %6.2f  %.3f -> %.3f  %3d -> %3d  %3d | %2d(%2d,%2d) %.3f  %2d(%2d,%2d) "
+                  "%.3f  %.3f %2d | %3d %3d | %d -> %d\n",
+                  k, sust[order[j]] / median, a.force, b.force, a.contacts, b.contacts, a.splits,
+                  b.enter, b.enter_single, b.enter_guarded, b.d_enter, b.leave, b.leave_single,
+                  b.leave_guarded, b.d_leave, b.d_stay, b.stay_guard_flips, b.held_single,
+                  b.held_guarded, a.guard_faces, b.guard_faces);
+            }
+          }
+          std::fflush(stdout);
         }
-        std::fflush(stdout);
-      }
   std::fclose(csv);
   return 0;
 }

@@ -89,6 +89,72 @@ static void test_sphere_press_force_grows(void**) {
   sb_world_destroy(w);
 }
 
+// The reaction's skin (contact_skin) changes what the tool feels, never how the body moves: the
+// same press with the skin off (the default) and at 0.3 (fracture on) moves every node to the
+// same bits and makes the same splits; before the first split the two forces agree within
+// 1.5 % (measured 0.1 to 0.2 %, the skin's nodes near the rim); after it they part (the held
+// set steps as nodes come and go). Bad values are refused with the field named, and leave the
+// world as it was.
+static void test_contact_skin_moves_nothing(void**) {
+  std::vector<double> x[2];
+  std::vector<double> fz[2];
+  std::vector<int64_t> splits[2];
+  for (int run = 0; run < 2; ++run) {
+    sb_world_def def = sb_default_world_def();
+    assert_true(def.contact_skin == 0);
+    if (run == 1) def.contact_skin = 0.3;
+    sb_world* w = sbt::paper_world(def);
+    sbt::press_sphere_each(w, 150, [&] {
+      double f[3];
+      SB_CHECK(sb_tool_get_wrench(w, 0, f, nullptr, nullptr));
+      fz[run].push_back(f[2]);
+      sb_stats st;
+      SB_CHECK(sb_world_get_stats(w, &st));
+      splits[run].push_back(st.splits_total);
+    });
+    sb_counts c;
+    SB_CHECK(sb_world_get_counts(w, &c));
+    x[run].resize(size_t(3 * c.nodes));
+    SB_CHECK(sb_world_get_positions(w, x[run].data(), c.nodes));
+    if (run == 1) {
+      for (double bad : {-0.1, 1.5, std::nan("")}) {
+        sb_world_def d = def;
+        d.contact_skin = bad;
+        assert_int_equal(sb_world_set_def(w, &d), SB_ERR_INVALID);
+        assert_non_null(std::strstr(sb_last_error(), "contact_skin"));
+        sb_world_def now;
+        SB_CHECK(sb_world_get_def(w, &now));
+        assert_true(now.contact_skin == 0.3);
+        sb_world* w2 = nullptr;
+        assert_int_equal(sb_world_create(&d, &w2), SB_ERR_INVALID);
+        assert_null(w2);
+      }
+    }
+    sb_world_destroy(w);
+  }
+  assert_true(x[0] == x[1]);
+  assert_true(splits[0] == splits[1]);
+  assert_true(splits[0].back() > 0);  // the press broke the block
+  int pressed = 0;
+  double worst = 0, differs = 0;
+  for (size_t k = 0; k < fz[0].size(); ++k) {
+    if (fz[0][k] < 0.2) continue;
+    if (splits[0][k] == 0) {
+      ++pressed;
+      worst = std::max(worst, std::fabs(fz[1][k] - fz[0][k]) / fz[0][k]);
+    } else {
+      differs = std::max(differs, std::fabs(fz[1][k] - fz[0][k]));
+    }
+  }
+  std::printf(
+      "contact_skin 0.3 against 0: largest difference %.2f %% over %d pressed steps "
+      "before the first split, %.3f N after\n",
+      100 * worst, pressed, differs);
+  assert_true(pressed > 20);
+  assert_true(worst > 0 && worst < 0.015);
+  assert_true(differs > 0.01);
+}
+
 // A tool that jumps 4.5 cm in one step (4.5 cells) pushes the nodes it swept ahead of it: the
 // top centre node ends under the sphere, not behind it, and nothing is inside the tool.
 static void test_swept_contact_catches_fast_tool(void**) {
@@ -348,6 +414,44 @@ static void test_kernel_project_nodes(void**) {
   assert_true(v1[6] == -1 && v1[7] == -1);  // untouched
 }
 
+// The reaction's skin: a node the projection leaves outside within the skin is listed with its
+// weight 1 - d / width and the normal of its nearest surface point, in list order; a held node
+// and a node beyond the skin are not; without a skin nothing is listed.
+static void test_kernel_project_nodes_skin(void**) {
+  const sb::Shape s = sphere_shape(0.1);
+  const sb::SweptTool t = sb::swept_tool(s, pose_at(0, 0, 0), pose_at(0, 0, 0), 0.01);
+  // node 0 inside (held), 1 at 0.104 on y (in the skin of 0.01: weight 0.6), 2 at 0.2 (beyond),
+  // 3 at 0.1075 along (0, 0.6, 0.8) (weight 0.25)
+  const double x0[] = {0.05, 0, 0, 0, 0.104, 0, 0, 0.2, 0, 0, 0.0645, 0.086};
+  for (const bool with_skin : {true, false}) {
+    double x1[12];
+    for (int k = 0; k < 12; ++k) x1[k] = x0[k];
+    double v1[12] = {};
+    const int32_t nodes[] = {0, 1, 2, 3};
+    int32_t held[4] = {-1, -1, -1, -1}, skin_nodes[4] = {-1, -1, -1, -1};
+    double normals[12] = {}, skin_normals[12] = {}, weights[4] = {};
+    sb::ContactSkin skin;
+    skin.width = with_skin ? 0.01 : 0;
+    skin.nodes = skin_nodes, skin.normals = skin_normals, skin.weights = weights;
+    const int32_t n =
+        sb::contact_project_nodes(t, 1e-8, nodes, 4, x0, x1, v1, held, normals, &skin);
+    assert_int_equal(n, 1);
+    assert_int_equal(held[0], 0);
+    if (!with_skin) {
+      assert_int_equal(skin.count, 0);
+      continue;
+    }
+    assert_int_equal(skin.count, 2);
+    assert_int_equal(skin_nodes[0], 1);
+    assert_int_equal(skin_nodes[1], 3);
+    assert_true(std::fabs(weights[0] - 0.6) < 1e-12);
+    assert_true(std::fabs(weights[1] - 0.25) < 1e-12);
+    const double want_n[] = {0, 1, 0, 0, 0.6, 0.8};
+    for (int k = 0; k < 6; ++k) assert_true(std::fabs(skin_normals[k] - want_n[k]) < 1e-12);
+    for (int k = 3; k < 12; ++k) assert_true(x1[k] == x0[k]);  // only the held node moved
+  }
+}
+
 // Tet push-out: a sphere whose cap rises 2 mm through the tet's base pushes the whole tet up by
 // 2 mm (the shortest way out), stops its nodes' downward velocity and lists the free ones; an
 // anchored corner stays; a tet already marked is not visited again.
@@ -437,6 +541,93 @@ static void test_kernel_reaction(void**) {
   sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, normals, 1, centre,
                        force, torque, check);
   assert_false(check.finite);
+  sb_world_destroy(w);
+}
+
+// The reaction with a skin: every node adds its weighted normal part whatever its sign (held
+// ones at weight 1), so a pulling node takes from a pressing one; a sum that opposes the
+// pressing parts, or a tool holding no node, gives no force.
+static void test_kernel_reaction_skin(void**) {
+  sb_world* w = one_tet_world();
+  const double g[3] = {0.5, 0, -1};
+  std::vector<double> x(w->rest.begin(), w->rest.begin() + 12);
+  x[11] -= 0.002;  // node 3 pressed 2 mm down: it pushes up, node 0 below it is pushed down
+  const std::vector<double> v(12, 0.0);
+  auto load = [&](int32_t i) {  // spring force + weight
+    double f[3];
+    sb::node_spring_force(w->topo, x.data(), i, f);
+    for (int c = 0; c < 3; ++c) f[c] += w->mass[size_t(i)] * g[c];
+    return std::vector<double>{f[0], f[1], f[2]};
+  };
+  const std::vector<double> f3 = load(3), f0 = load(0);
+  assert_true(f3[2] > 0 && f0[2] < 0);
+  const double down[3] = {0, 0, -1};  // the tool's outward normal at both nodes
+  const double centre[3] = {0.01, 0, 0.03};
+  int32_t skin_nodes[1] = {0};
+  double skin_normals[3] = {0, 0, -1}, weights[1] = {0.5};
+  sb::ContactSkin skin;
+  skin.width = 0.003, skin.nodes = skin_nodes, skin.normals = skin_normals;
+  skin.weights = weights, skin.count = 1;
+  {
+    // node 3 held presses (fn = -f3z), node 0 in the skin pulls (fn = -f0z > 0) at weight 0.5:
+    // the force is (f3z + 0.5 f0z) up, its moment about the centre from both points
+    const int32_t held[1] = {3};
+    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+    sb::ContactCheck check;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
+                         force, torque, check, &skin);
+    const double fz3 = f3[2], fz0 = 0.5 * f0[2];
+    assert_true(fz3 + fz0 > 0);
+    assert_true(force[0] == 0 && force[1] == 0);
+    assert_true(std::fabs(force[2] - (fz3 + fz0)) < 1e-12);
+    // r3 = (-0.01, 0, -0.012), r0 = (-0.01, 0, -0.03): torque_y = -r_x F_z
+    assert_true(std::fabs(torque[1] - 0.01 * (fz3 + fz0)) < 1e-14);
+    assert_true(check.finite);
+    // without the skin the same held node gives the paper's reaction, f3z
+    double f_plain[3] = {0, 0, 0}, t_plain[3] = {0, 0, 0};
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
+                         f_plain, t_plain, check);
+    assert_true(std::fabs(f_plain[2] - fz3) < 1e-12);
+  }
+  {
+    // node 0 held pulls and node 3 in the skin presses at a weight that makes the pressing
+    // part a tenth of the pull: the sum opposes what presses, no force; at full weight the
+    // press wins by f3z + f0z
+    const int32_t held[1] = {0};
+    int32_t sn[1] = {3};
+    double sw[1] = {0.1 * -f0[2] / f3[2]};
+    sb::ContactSkin other = skin;
+    other.nodes = sn, other.weights = sw;
+    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+    sb::ContactCheck check;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
+                         force, torque, check, &other);
+    assert_true(force[0] == 0 && force[1] == 0 && force[2] == 0);
+    assert_true(torque[0] == 0 && torque[1] == 0 && torque[2] == 0);
+    assert_true(f3[2] + f0[2] > 0);
+    sw[0] = 1;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
+                         force, torque, check, &other);
+    assert_true(std::fabs(force[2] - (f3[2] + f0[2])) < 1e-12);
+    // a pulling node alone: nothing presses, no force
+    double f1[3] = {0, 0, 0}, t1[3] = {0, 0, 0};
+    other.count = 0;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre, f1,
+                         t1, check, &other);
+    assert_true(f1[0] == 0 && f1[1] == 0 && f1[2] == 0 && t1[0] == 0 && t1[1] == 0 && t1[2] == 0);
+  }
+  {
+    // a pressing node in the skin but none held: the tool touches nothing
+    int32_t sn[1] = {3};
+    double sw[1] = {1};
+    sb::ContactSkin only = skin;
+    only.nodes = sn, only.weights = sw;
+    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+    sb::ContactCheck check;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), nullptr, down, 0, centre,
+                         force, torque, check, &only);
+    assert_true(force[0] == 0 && force[1] == 0 && force[2] == 0);
+  }
   sb_world_destroy(w);
 }
 
@@ -534,7 +725,10 @@ int main(void) {
       cmocka_unit_test(test_tool_arguments),
       cmocka_unit_test(test_place_does_not_sweep),
       cmocka_unit_test(test_kernel_broad_phase),
+      cmocka_unit_test(test_contact_skin_moves_nothing),
       cmocka_unit_test(test_kernel_project_nodes),
+      cmocka_unit_test(test_kernel_project_nodes_skin),
+      cmocka_unit_test(test_kernel_reaction_skin),
       cmocka_unit_test(test_kernel_push_tets),
       cmocka_unit_test(test_kernel_reaction),
       cmocka_unit_test(test_kernel_box_out_of_reach),

@@ -13,10 +13,17 @@
  * 0.27x and 0.42x, from 54x and 51x: 1.678 -> 3.544 N within 4 ticks, the 1.68 -> 3.52 N users
  * measured, is now 1.678 -> 1.680 N); the force does not rise at the first
  * split; and the contact count grows by no more than the nodes the last tick split (each split
- * of a held node adds its copy) plus two. Later, while the tool tears through material that
- * has broken into single tets, the change at split ticks reaches 7 to 9.5x the median (README,
- * "Decisions"; tests/bench/bench_continuity measures it, with the guard's ramp and without the
- * guard): not asserted here. */
+ * of a held node adds its copy) plus two.
+ *
+ * Later, while the tool tears through material broken down to single tets, corners flip in and
+ * out of contact; the reaction's skin (sb_world_def.contact_skin 0.3, which the server's haptic
+ * scenes set) fades a node's
+ * share in and out instead of stepping it. Asserted over the split ticks after the first
+ * episode: the largest change is at most 8x the median (measured with the skin: sphere 5.77x
+ * at 10 ms, 5.67x at 1 ms; cylinder 4.86x, 3.79x; the worst are steep ramps over several ticks,
+ * not steps), and at 1 ms without the skin (contact_skin 0, the paper's held set) above 20x
+ * (79.6x and 39.4x), so that the bound shows what the skin does. tests/bench/bench_continuity
+ * measures more (the guard's ramp, the guard off, what the worst ticks are made of). */
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -43,9 +50,10 @@ typedef struct trace {
 
 /* The scene's tool goes linearly from z0 to z1 over 3 s (pose at each step's end, as the
  * runner sets it). */
-static void run(int cylinder, double dt, trace* out) {
+static void run(int cylinder, double dt, double skin, trace* out) {
   sb_world_def def = sb_default_world_def();
   def.dt = dt;
+  def.contact_skin = skin;
   out->ticks = (int)lround(3.0 / dt);
   sb_world* w = NULL;
   CHECK(sb_world_create(&def, &w));
@@ -82,10 +90,12 @@ static int by_value(const void* a, const void* b) {
   return (x > y) - (x < y);
 }
 
-static void check_continuity(int cylinder, double dt) {
+/* Checks the first breaking episode; returns the largest change at a split tick after it over
+ * the median change. */
+static double check_continuity(int cylinder, double dt, double skin) {
   trace* t = calloc(1, sizeof *t);
   assert_non_null(t);
-  run(cylinder, dt, t);
+  run(cylinder, dt, skin, t);
   const char* name = cylinder ? "cylinder" : "sphere";
   const int ticks = t->ticks;
   /* The median change a tick over the ticks the tool touches the block. */
@@ -99,10 +109,16 @@ static void check_continuity(int cylinder, double dt) {
   const double median = changes[n / 2];
   /* The first breaking episode: split ticks until five ticks pass without one. */
   int first = -1, last = -1, episode = 0;
-  double worst = 0;
+  double worst = 0, sustained = 0;
+  int in_episode = 1;
   for (int k = 1; k < ticks; ++k) {
     if (!t->splits[k]) continue;
-    if (last >= 0 && k - last >= 5) break;
+    if (last >= 0 && k - last >= 5) in_episode = 0;
+    if (!in_episode) {
+      const double change = fabs(t->force[k + 1] - t->force[k]);
+      if (change > sustained) sustained = change;
+      continue;
+    }
     if (first < 0) first = k;
     last = k;
     ++episode;
@@ -116,12 +132,11 @@ static void check_continuity(int cylinder, double dt) {
                t->contacts[k + 1], t->splits[k]);
   }
   printf(
-      "%s, dt %g s: %lld splits, %d fragments; first split at tick %d, episode of %d split ticks "
-      "to "
-      "tick %d: largest change %.4f N = %.2f x the median %.4f N; force %.3f -> %.3f N over "
-      "the next 4 ticks\n",
-      name, dt, (long long)t->splits_total, t->fragments, first, episode, last, worst,
-      worst / median, median, t->force[first], t->force[first + 4]);
+      "%s, dt %g s, skin %g: %lld splits, %d fragments; first split at tick %d, episode of %d "
+      "split ticks to tick %d: largest change %.4f N = %.2f x the median %.4f N; force %.3f -> "
+      "%.3f N over the next 4 ticks; after the episode: largest change %.2f x the median\n",
+      name, dt, skin, (long long)t->splits_total, t->fragments, first, episode, last, worst,
+      worst / median, median, t->force[first], t->force[first + 4], sustained / median);
   assert_true(first > 0 && episode >= 4);
   assert_true(worst <= 2 * median);
   for (int k = first + 1; k <= first + 4; ++k) assert_true(t->force[k] <= 1.02 * t->force[first]);
@@ -129,18 +144,24 @@ static void check_continuity(int cylinder, double dt) {
   assert_true(t->splits_total > 300);
   assert_true(t->fragments > 10);
   free(t);
+  return sustained / median;
+}
+
+static void check_scene(int cylinder) {
+  const double skin = 0.3; /* the server's haptic scenes' */
+  assert_true(check_continuity(cylinder, 0.01, skin) <= 8);
+  assert_true(check_continuity(cylinder, 0.001, skin) <= 8); /* the server's 1 kHz */
+  assert_true(check_continuity(cylinder, 0.001, 0) > 20);    /* the default held set's steps */
 }
 
 static void test_sphere_force_continuous_at_splits(void** state) {
   (void)state;
-  check_continuity(0, 0.01);
-  check_continuity(0, 0.001); /* the server's 1 kHz */
+  check_scene(0);
 }
 
 static void test_cylinder_force_continuous_at_splits(void** state) {
   (void)state;
-  check_continuity(1, 0.01);
-  check_continuity(1, 0.001);
+  check_scene(1);
 }
 
 int main(void) {

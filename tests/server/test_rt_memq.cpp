@@ -36,10 +36,10 @@ sbs::rt::Config test_config(bool deterministic = false) {
   return c;
 }
 
-void start(sbs::rt::Server& s, const sbs::rt::Config& cfg, lcm_t* lcm) {
+void start(sbs::rt::Server& s, const sbs::rt::Config& cfg, lcm_t* lcm,
+           const sbs::Scene& scene = paper()) {
   std::string error;
-  if (!s.init(paper(), cfg, "memq://", lcm, error) || !s.start(error))
-    fail_msg("%s", error.c_str());
+  if (!s.init(scene, cfg, "memq://", lcm, error) || !s.start(error)) fail_msg("%s", error.c_str());
 }
 
 nlohmann::json summary(sbs::rt::Server& s) {
@@ -443,15 +443,18 @@ static void test_memq_malformed_messages(void**) {
 }
 
 namespace {
-// The deterministic press with the given limits; returns the forces (one per pose).
-std::vector<Force> limited_press(double max_force, double max_force_rate) {
+// The deterministic press with the given limits and the scene's reaction skin (contact_skin;
+// negative: the default); returns the forces (one per pose).
+std::vector<Force> limited_press(double max_force, double max_force_rate, double skin = -1) {
   Memq& mq = rtt::keep<Memq>();
   Client& c = rtt::keep<Client>("memq://", mq.lcm);
   sbs::rt::Server& s = rtt::keep<sbs::rt::Server>();
   sbs::rt::Config cfg = test_config(true);
   cfg.max_force = max_force;
   cfg.max_force_rate = max_force_rate;
-  start(s, cfg, mq.lcm);
+  sbs::Scene scene = paper();
+  if (skin >= 0) scene.world.contact_skin = skin;
+  start(s, cfg, mq.lcm, scene);
   const int n = 900;
   for (int i = 0; i < n; ++i) {
     double p[3];
@@ -492,13 +495,19 @@ double max_change(const std::vector<Force>& f) {
 }
 }  // namespace
 
-// Node contacts and fracture make the raw force jump by tenths of a newton in one step; the
-// bound keeps each tick's rise (or turn, or reversal) under max_force_rate / rate, the clamp the
-// magnitude, and a fall passes as the physics has it.
+// With the paper's held set for the reaction (contact_skin 0), node contacts and fracture make
+// the raw force jump by tenths of a newton in one step; the bound keeps each tick's rise (or
+// turn, or reversal) under max_force_rate / rate, the clamp the magnitude, and a fall passes as
+// the physics has it. With the default skin the raw force has no such jump (0.022 N at most
+// measured).
 static void test_memq_force_limits_through_fracture(void**) {
-  const std::vector<Force> raw = limited_press(1000, 0);
-  const std::vector<Force> slewed = limited_press(1000, 100);  // 0.1 N per 1 ms tick
-  const std::vector<Force> clamped = limited_press(2.0, 0);
+  const std::vector<Force> raw = limited_press(1000, 0, 0);
+  const std::vector<Force> slewed = limited_press(1000, 100, 0);  // 0.1 N per 1 ms tick
+  const std::vector<Force> clamped = limited_press(2.0, 0, 0);
+  const std::vector<Force> skinned = limited_press(1000, 0);
+  const double skinned_jump = max_change(skinned);
+  std::printf("largest change in one tick with the default contact_skin: %.3f N\n", skinned_jump);
+  assert_true(skinned_jump < 0.1);
   const double raw_jump = max_change(raw), slewed_jump = max_rise(slewed);
   double slewed_fall = 0;
   for (size_t i = 1; i < slewed.size(); ++i)

@@ -154,6 +154,7 @@ const FieldCase kFieldCases[] = {
     FIELD_CASE(sleep_margin, "0.003", d.sleep_margin == 0.003),
     FIELD_CASE(threads, "2", d.threads == 2),
     FIELD_CASE(guard_ramp, "0.5", d.guard_ramp == 0.5),
+    FIELD_CASE(contact_skin, "0.2", d.contact_skin == 0.2),
 };
 #undef FIELD_CASE
 
