@@ -27,7 +27,8 @@ def sphere_position(t):
 
 
 def run(duration=3.5, vtk_dir=None, vtk_every=10):
-    w = softbreak.World(dt=0.01, integrator="exponential", fracture=True)  # Table 1
+    # Table 1, and the reaction over a skin the server's scene sets (the tool's force continuous)
+    w = softbreak.World(dt=0.01, integrator="exponential", fracture=True, contact_skin=0.3)
     w.add_box(cells=(10, 10, 5), cell_size=0.01)
     w.anchor_region((-1, -1, -0.001), (1, 1, 0.001))  # the bottom face
     sphere = w.add_tool("sphere", radius=0.02, position=START)
