@@ -241,17 +241,37 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
   return count;
 }
 
+double contact_normal_load(const Topology& topo, const double* x, double m, const double g[3],
+                           int32_t i, const double n[3]) {
+  double fs[3];
+  node_spring_force(topo, x, i, fs);
+  for (int d = 0; d < 3; ++d) fs[d] += m * g[d];
+  return fs[0] * n[0] + fs[1] * n[1] + fs[2] * n[2];
+}
+
+namespace {
+// Adds F, acting at p, to force and its moment about centre to torque.
+void add_wrench(const double F[3], const double* p, const double centre[3], double force[3],
+                double torque[3]) {
+  const double r[3] = {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]};
+  for (int d = 0; d < 3; ++d) force[d] += F[d];
+  torque[0] += r[1] * F[2] - r[2] * F[1];
+  torque[1] += r[2] * F[0] - r[0] * F[2];
+  torque[2] += r[0] * F[1] - r[1] * F[0];
+}
+}  // namespace
+
 void contact_reaction(const Topology& topo, const double* mass, const double gravity[3],
                       const double* x1, const double* v1, const int32_t* held,
                       const double* normals, int32_t count, const double centre[3], double force[3],
                       double torque[3], ContactCheck& check, const ContactSkin* skin) {
+  for (int32_t j = 0; j < count; ++j) {
+    const double* xv = x1 + 3 * held[j];
+    const double* vv = v1 + 3 * held[j];
+    check.kinetic += 0.5 * mass[held[j]] * (vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2]);
+    check.finite = check.finite && std::isfinite(xv[0] + xv[1] + xv[2]);
+  }
   if (skin && skin->width > 0) {
-    for (int32_t j = 0; j < count; ++j) {
-      const double* vv = v1 + 3 * held[j];
-      check.kinetic += 0.5 * mass[held[j]] * (vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2]);
-      check.finite = check.finite &&
-                     std::isfinite(x1[3 * held[j]] + x1[3 * held[j] + 1] + x1[3 * held[j] + 2]);
-    }
     if (count == 0) return;  // a tool that holds no node touches nothing: no force
     double sum[3] = {0, 0, 0}, moment[3] = {0, 0, 0}, pressing[3] = {0, 0, 0};
     for (int32_t j = 0; j < count + skin->count; ++j) {
@@ -259,20 +279,11 @@ void contact_reaction(const Topology& topo, const double* mass, const double gra
       const int32_t i = is_held ? held[j] : skin->nodes[j - count];
       const double* nw = is_held ? normals + 3 * j : skin->normals + 3 * (j - count);
       const double weight = is_held ? 1.0 : skin->weights[j - count];
-      double fs[3];
-      node_spring_force(topo, x1, i, fs);
-      for (int d = 0; d < 3; ++d) fs[d] += mass[i] * gravity[d];
-      const double fn = weight * (fs[0] * nw[0] + fs[1] * nw[1] + fs[2] * nw[2]);
+      const double fn = weight * contact_normal_load(topo, x1, mass[i], gravity, i, nw);
       const double F[3] = {fn * nw[0], fn * nw[1], fn * nw[2]};
-      const double* xv = x1 + 3 * i;
-      const double r[3] = {xv[0] - centre[0], xv[1] - centre[1], xv[2] - centre[2]};
-      for (int d = 0; d < 3; ++d) {
-        sum[d] += F[d];
-        if (fn < 0) pressing[d] += F[d];
-      }
-      moment[0] += r[1] * F[2] - r[2] * F[1];
-      moment[1] += r[2] * F[0] - r[0] * F[2];
-      moment[2] += r[0] * F[1] - r[1] * F[0];
+      add_wrench(F, x1 + 3 * i, centre, sum, moment);
+      if (fn < 0)
+        for (int d = 0; d < 3; ++d) pressing[d] += F[d];
     }
     if (sum[0] * pressing[0] + sum[1] * pressing[1] + sum[2] * pressing[2] > 0)
       for (int d = 0; d < 3; ++d) force[d] += sum[d], torque[d] += moment[d];
@@ -282,22 +293,11 @@ void contact_reaction(const Topology& topo, const double* mass, const double gra
   // when it presses into the tool.
   for (int32_t j = 0; j < count; ++j) {
     const int32_t i = held[j];
-    const double* xv = x1 + 3 * i;
-    const double* vv = v1 + 3 * i;
-    check.kinetic += 0.5 * mass[i] * (vv[0] * vv[0] + vv[1] * vv[1] + vv[2] * vv[2]);
-    check.finite = check.finite && std::isfinite(xv[0] + xv[1] + xv[2]);
     const double* nw = normals + 3 * j;
-    double fs[3];
-    node_spring_force(topo, x1, i, fs);
-    for (int d = 0; d < 3; ++d) fs[d] += mass[i] * gravity[d];
-    const double fn = fs[0] * nw[0] + fs[1] * nw[1] + fs[2] * nw[2];
+    const double fn = contact_normal_load(topo, x1, mass[i], gravity, i, nw);
     if (fn >= 0) continue;
     const double F[3] = {fn * nw[0], fn * nw[1], fn * nw[2]};
-    const double r[3] = {xv[0] - centre[0], xv[1] - centre[1], xv[2] - centre[2]};
-    for (int d = 0; d < 3; ++d) force[d] += F[d];
-    torque[0] += r[1] * F[2] - r[2] * F[1];
-    torque[1] += r[2] * F[0] - r[0] * F[2];
-    torque[2] += r[0] * F[1] - r[1] * F[0];
+    add_wrench(F, x1 + 3 * i, centre, force, torque);
   }
 }
 

@@ -83,6 +83,11 @@ int32_t contact_push_tets(const SweptTool& tool, double reach, const Topology& t
                           int32_t capacity, const int32_t* node_list = nullptr,
                           int32_t node_list_count = 0);
 
+// The normal part along n of node i's spring force (springs of stiffness k) plus its weight
+// m g: negative when the node presses into a tool whose outward normal there is n.
+double contact_normal_load(const Topology& topo, const double* x, double m, const double g[3],
+                           int32_t i, const double n[3]);
+
 // Reaction sum: each held node presses on the tool with the normal part of its spring force
 // (springs of stiffness k) and weight m g, when that part points into the tool. Adds those
 // forces to force and their moments about centre to torque, and the held nodes' kinetic energy

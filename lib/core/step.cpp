@@ -220,10 +220,7 @@ bool stage_forces_all_nodes(sb_world* w, const double* x, StepScratch& step) {
       force_job_springs_and_drift_one(p, p.spring_chunks + c);
     for (int32_t k = 0; k <= last; ++k) {
       if (k < p.spring_chunks) force_job_springs_and_drift_one(p, k);
-      for (int32_t c = first[k]; c >= 0; c = next[c]) {
-        const int32_t n0 = c * kNodeChunk;
-        gather_spring_forces(topo, n0, std::min(topo.node_count, n0 + kNodeChunk), p.F, p.f);
-      }
+      for (int32_t c = first[k]; c >= 0; c = next[c]) force_job_gather_and_flag_one(p, c);
     }
   } else {
     merge_chunks(p.spring_chunks, drift_chunks, order);

@@ -2,6 +2,7 @@
 // from where they are now, and the springs' stiffness seen through the contact normals.
 #include <cmath>
 
+#include "contact/contact.hpp"
 #include "contact/pose.hpp"
 #include "contact/shapes.hpp"
 #include "physics/springs.hpp"
@@ -34,12 +35,7 @@ struct HeldTest {
     if (!shape_contains(tool->shape, local) && e[0] * e[0] + e[1] * e[1] + e[2] * e[2] > touch2)
       return false;
     rotate(R, nl, n);
-    double f[3];
-    node_spring_force(w->topo, w->pos(), i, f);
-    const double m = w->mass[size_t(i)];
-    double fn = 0;
-    for (int k = 0; k < 3; ++k) fn += (f[k] + m * w->def.gravity[k]) * n[k];
-    return fn < 0;
+    return contact_normal_load(w->topo, w->pos(), w->mass[size_t(i)], w->def.gravity, i, n) < 0;
   }
 };
 
