@@ -563,71 +563,54 @@ static void test_kernel_reaction_skin(void**) {
   assert_true(f3[2] > 0 && f0[2] < 0);
   const double down[3] = {0, 0, -1};  // the tool's outward normal at both nodes
   const double centre[3] = {0.01, 0, 0.03};
-  int32_t skin_nodes[1] = {0};
-  double skin_normals[3] = {0, 0, -1}, weights[1] = {0.5};
-  sb::ContactSkin skin;
-  skin.width = 0.003, skin.nodes = skin_nodes, skin.normals = skin_normals;
-  skin.weights = weights, skin.count = 1;
+  // The reaction of the held nodes (count of them, normal down) and of one skin node at
+  // weight (none if skin_node < 0), into fresh sums; with_skin false: the paper's held set.
+  struct Wrench {
+    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
+  };
+  auto react = [&](const int32_t* held, int32_t count, int32_t skin_node, double weight,
+                   bool with_skin = true) {
+    int32_t nodes[1] = {skin_node};
+    double normals[3] = {0, 0, -1}, weights[1] = {weight};
+    sb::ContactSkin skin;
+    skin.width = 0.003, skin.nodes = nodes, skin.normals = normals, skin.weights = weights;
+    skin.count = skin_node < 0 ? 0 : 1;
+    Wrench r;
+    sb::ContactCheck check;
+    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, count, centre,
+                         r.force, r.torque, check, with_skin ? &skin : nullptr);
+    assert_true(check.finite);
+    return r;
+  };
+  auto zero = [](const Wrench& r) {
+    for (int d = 0; d < 3; ++d)
+      if (r.force[d] != 0 || r.torque[d] != 0) return false;
+    return true;
+  };
+  const int32_t held3[1] = {3}, held0[1] = {0};
   {
     // node 3 held presses (fn = -f3z), node 0 in the skin pulls (fn = -f0z > 0) at weight 0.5:
     // the force is (f3z + 0.5 f0z) up, its moment about the centre from both points
-    const int32_t held[1] = {3};
-    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
-    sb::ContactCheck check;
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
-                         force, torque, check, &skin);
+    const Wrench r = react(held3, 1, 0, 0.5);
     const double fz3 = f3[2], fz0 = 0.5 * f0[2];
     assert_true(fz3 + fz0 > 0);
-    assert_true(force[0] == 0 && force[1] == 0);
-    assert_true(std::fabs(force[2] - (fz3 + fz0)) < 1e-12);
+    assert_true(r.force[0] == 0 && r.force[1] == 0);
+    assert_true(std::fabs(r.force[2] - (fz3 + fz0)) < 1e-12);
     // r3 = (-0.01, 0, -0.012), r0 = (-0.01, 0, -0.03): torque_y = -r_x F_z
-    assert_true(std::fabs(torque[1] - 0.01 * (fz3 + fz0)) < 1e-14);
-    assert_true(check.finite);
+    assert_true(std::fabs(r.torque[1] - 0.01 * (fz3 + fz0)) < 1e-14);
     // without the skin the same held node gives the paper's reaction, f3z
-    double f_plain[3] = {0, 0, 0}, t_plain[3] = {0, 0, 0};
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
-                         f_plain, t_plain, check);
-    assert_true(std::fabs(f_plain[2] - fz3) < 1e-12);
+    assert_true(std::fabs(react(held3, 1, 0, 0.5, false).force[2] - fz3) < 1e-12);
   }
-  {
-    // node 0 held pulls and node 3 in the skin presses at a weight that makes the pressing
-    // part a tenth of the pull: the sum opposes what presses, no force; at full weight the
-    // press wins by f3z + f0z
-    const int32_t held[1] = {0};
-    int32_t sn[1] = {3};
-    double sw[1] = {0.1 * -f0[2] / f3[2]};
-    sb::ContactSkin other = skin;
-    other.nodes = sn, other.weights = sw;
-    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
-    sb::ContactCheck check;
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
-                         force, torque, check, &other);
-    assert_true(force[0] == 0 && force[1] == 0 && force[2] == 0);
-    assert_true(torque[0] == 0 && torque[1] == 0 && torque[2] == 0);
-    assert_true(f3[2] + f0[2] > 0);
-    sw[0] = 1;
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre,
-                         force, torque, check, &other);
-    assert_true(std::fabs(force[2] - (f3[2] + f0[2])) < 1e-12);
-    // a pulling node alone: nothing presses, no force
-    double f1[3] = {0, 0, 0}, t1[3] = {0, 0, 0};
-    other.count = 0;
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), held, down, 1, centre, f1,
-                         t1, check, &other);
-    assert_true(f1[0] == 0 && f1[1] == 0 && f1[2] == 0 && t1[0] == 0 && t1[1] == 0 && t1[2] == 0);
-  }
-  {
-    // a pressing node in the skin but none held: the tool touches nothing
-    int32_t sn[1] = {3};
-    double sw[1] = {1};
-    sb::ContactSkin only = skin;
-    only.nodes = sn, only.weights = sw;
-    double force[3] = {0, 0, 0}, torque[3] = {0, 0, 0};
-    sb::ContactCheck check;
-    sb::contact_reaction(w->topo, w->mass.data(), g, x.data(), v.data(), nullptr, down, 0, centre,
-                         force, torque, check, &only);
-    assert_true(force[0] == 0 && force[1] == 0 && force[2] == 0);
-  }
+  // node 0 held pulls and node 3 in the skin presses at a weight that makes the pressing part a
+  // tenth of the pull: the sum opposes what presses, no force; at full weight the press wins by
+  // f3z + f0z
+  assert_true(zero(react(held0, 1, 3, 0.1 * -f0[2] / f3[2])));
+  assert_true(f3[2] + f0[2] > 0);
+  assert_true(std::fabs(react(held0, 1, 3, 1).force[2] - (f3[2] + f0[2])) < 1e-12);
+  // a pulling node alone: nothing presses, no force
+  assert_true(zero(react(held0, 1, -1, 0)));
+  // a pressing node in the skin but none held: the tool touches nothing
+  assert_true(zero(react(nullptr, 0, 3, 1)));
   sb_world_destroy(w);
 }
 
